@@ -763,7 +763,7 @@ properties:
       smooth_vertices:
         description: Evenly spaced mesh vertices whose displacement enters L_smooth (0 = all), count.
         type: integer
-        default: 256
+        default: 128
       smooth_reference_fps:
         description: Frame rate at which weights.smooth applies as given (scaled by (fps / this)^2 otherwise), Hz.
         type: number

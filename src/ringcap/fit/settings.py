@@ -70,8 +70,9 @@ class FitStage:
 
 
 DEFAULT_STAGES: tuple[FitStage, ...] = (
-    # Iterations: on a 20 s two-boxer bout, (20, 50, 50) gave 14.6 mm at 36 person-frames per CPU second, these
-    # 15.7 mm at 71, (10, 15, 15) 18.3 mm at 101 (tests/benchmarks/bench_fit.py inputs).
+    # Iterations: on a 20 s two-boxer bout (tests/benchmarks/bench_fit.py inputs, 256 smooth vertices), (20, 50, 50)
+    # gave 14.6 mm at 36 person-frames per CPU second, these 15.7 mm at 71 (at 128 smooth vertices: 15.6 mm at 116),
+    # (10, 15, 15) 18.3 mm at 101.
     FitStage("orient_transl", ("global",), 10, prior_scale=1.0, smooth_scale=1.0, data_2d_scale=0.0),
     FitStage("body_pose", ("global", "body_pose"), 25, prior_scale=4.0),
     FitStage("all", ("global", "body_pose", "betas"), 25, prior_scale=1.0),
@@ -118,7 +119,8 @@ class FitSettings:
     chunk_frames: int = 300
     overlap_frames: int = 30
     shape_frames: int = 48
-    smooth_vertices: int = 256
+    # 128 vs 256: the same accuracy, 1.5x the speed (the skinning of the kept vertices dominates the cost).
+    smooth_vertices: int = 128
     smooth_reference_fps: float = 30.0
     lbfgs_history: int = 20
     double_precision: bool = False
