@@ -40,7 +40,7 @@ def _run(frames, boxes, seen, settings=TrackerSettings()):
     for i, (img, b) in enumerate(zip(frames, boxes)):
         persons = [0, 1] if seen[i] else [0]
         order = persons[::-1] if i % 2 else persons  # detection order must not matter
-        ids = tracker.update(i, img, b[order], np.full(len(order), 0.9))
+        ids = tracker.update(i, img, b[order], np.full(len(order), 0.9)).ids
         for p, tid in zip(order, ids):
             out[i, p] = tid
     return out
@@ -55,6 +55,31 @@ def test_ids_hold_through_clinch_crossing_and_full_occlusion():
     for i in range(5, len(frames)):
         assert ids[i, 0] == start[0], f"person 0 changed id at frame {i}"
         assert ids[i, 1] == (start[1] if seen[i] else -1), f"person 1 has id {ids[i, 1]} at frame {i}"
+
+
+def test_a_hidden_person_is_carried_on_its_prediction_and_a_lost_one_is_not():
+    from ringcap.eval.tracking import box_iou
+
+    frames, boxes, seen = _scene()
+    tracker = Tracker(TrackerSettings(), max_tracks=2)
+    carried_iou, hidden_frames = [], 0
+    for i, (img, b) in enumerate(zip(frames, boxes)):
+        out = tracker.update(i, img, b if seen[i] else b[:1], np.full(2 if seen[i] else 1, 0.9))
+        if i == 5:
+            id1 = out.ids[1]
+        if i > 5 and not seen[i]:
+            hidden_frames += 1
+            assert list(out.carried_ids) == [id1], f"frame {i}: the hidden person's id is not carried"
+            carried_iou.append(box_iou(out.carried_boxes, b[1:])[0, 0])
+        elif i > 5:
+            assert len(out.carried_ids) == 0
+    assert hidden_frames >= 5 and min(carried_iou) > 0.5  # the prediction follows the hidden person
+    # A person who leaves the view (no detection covers his prediction) is lost, not carried.
+    tracker = Tracker(TrackerSettings(), max_tracks=2)
+    for i in range(10):
+        tracker.update(i, frames[0], boxes[0], np.full(2, 0.9))
+    out = tracker.update(10, frames[0], boxes[0][:1], np.full(1, 0.9))
+    assert len(out.carried_ids) == 0
 
 
 def _bounce(n_frames: int = 40):

@@ -480,6 +480,21 @@ properties:
             description: A detection overlapping another by more than this IoU is not clean (no memory update).
             type: number
             default: 0.05
+          max_coast_frames:
+            description: A confirmed track whose predicted box is hidden inside another person's detection is
+              carried on its prediction (rows with score 0) for at most this long, frames.
+            type: integer
+            minimum: 0
+            default: 30
+          hidden_ioa:
+            description: Fraction of a track's predicted box that must lie inside another detection for it to count
+              as hidden, (0, 1].
+            type: number
+            default: 0.5
+          coast_velocity_decay:
+            description: Factor applied to a carried track's Kalman velocity per frame, [0, 1].
+            type: number
+            default: 0.85
       max_bad_frames:
         description: Undecodable frames tolerated per video (skipped, no detections) before the camera fails,
           frames.

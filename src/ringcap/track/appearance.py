@@ -1,7 +1,8 @@
 """Appearance of a person box: a hue histogram of its saturated pixels (trunks, gloves) plus a neutral share.
 
 Pixels of the box that fall inside another detection's box are left out, so that in a clinch each box's histogram
-holds mostly its own boxer's colours. Compared by Bhattacharyya distance in [0, 1] (0 = identical).
+holds mostly its own boxer's colours. Compared by Bhattacharyya distance in [0, 1] (0 = identical), optionally after
+removing what all known persons share (skin, floor): :func:`without_shared`.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import numpy as np
 
 HUE_BINS = 18
 SAT_MIN, VAL_MIN = 90, 40  # of 255: below this a pixel is neutral (skin, floor, ropes)
+MIN_DISTINCT_MASS = 0.1  # a histogram with less than this left after removing the shared part is kept whole
 
 
 def box_histograms(frame_bgr: np.ndarray, boxes: np.ndarray) -> np.ndarray:
@@ -47,3 +49,18 @@ def bhattacharyya(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(M, D), (T, D) histograms summing to 1 -> (M, T) distances in [0, 1]."""
     bc = np.sqrt(np.clip(a, 0, None))[:, None, :] * np.sqrt(np.clip(b, 0, None))[None, :, :]
     return np.sqrt(np.clip(1.0 - bc.sum(axis=-1), 0.0, 1.0))
+
+
+def without_shared(hists: np.ndarray, identities: np.ndarray) -> np.ndarray:
+    """(M, D) histograms minus the part every one of the (K, D) identity histograms holds (their elementwise
+    minimum), renormalised -> (M, D). With K < 2 nothing is shared and ``hists`` come back unchanged; a row with less than
+    ``MIN_DISTINCT_MASS`` left (a box showing no trunks or gloves) is kept whole, since its remainder is noise.
+
+    Every boxer shows skin and floor; only trunks and gloves tell them apart. Comparing what is left after the
+    shared part makes the distance between the persons' own memories near 1 instead of ~0.6.
+    """
+    if len(identities) < 2:
+        return hists
+    rest = np.clip(hists - identities.min(axis=0), 0.0, None)
+    total = rest.sum(axis=-1, keepdims=True)
+    return np.where(total > MIN_DISTINCT_MASS, rest / np.maximum(total, 1e-12), hists)

@@ -54,13 +54,18 @@ def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStag
                     empty_spans[-1][1] = index
                 else:
                     empty_spans.append([index, index])
-            ids = tracker.update(index, image, boxes, scores)
-            for box, score, tid in zip(boxes, scores, ids):
+            tracked = tracker.update(index, image, boxes, scores)
+            for box, score, tid in zip(boxes, scores, tracked.ids):
                 if tid >= 0:
                     rows["frame"].append(index)
                     rows["track_id"].append(tid)
                     rows["box"].append(box)
                     rows["score"].append(score)
+            for box, tid in zip(tracked.carried_boxes, tracked.carried_ids):  # hidden: no detection, score 0
+                rows["frame"].append(index)
+                rows["track_id"].append(tid)
+                rows["box"].append(box)
+                rows["score"].append(0.0)
     except VideoError as exc:
         raise StageError(str(exc), bout=bout, camera=camera) from exc
     if read == 0:

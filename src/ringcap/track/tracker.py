@@ -7,10 +7,14 @@ the tracker keeps XMem's idea -- an appearance memory that outlives occlusions -
 * motion: a constant-velocity Kalman filter per track on (cx, cy, w, h) predicts where each box goes; IoU with the
   prediction is the short-term cue (good while persons are apart, ambiguous when boxes overlap in a clinch);
 * appearance: a hue histogram of each box's saturated pixels (trunks, gloves), with pixels shared with other boxes
-  left out; each track keeps a short-term memory (running mean) and a long-term one (updated only from clean,
+  left out, compared after removing the part every known boxer shares (skin, floor); each track keeps a short-term memory (running mean) and a long-term one (updated only from clean,
   non-overlapping views, so a clinch never writes the other boxer's colours into it);
 * assignment: Hungarian matching (scipy) on ``iou_weight * (1 - IoU) + appearance_weight * distance``, gated by
   IoU and appearance; where boxes overlap the appearance term carries the decision;
+* occlusion: a confirmed track that finds no detection while its predicted box lies mostly inside another
+  person's detection is hidden behind (or merged into) that person; it is carried on its prediction for up to
+  ``max_coast_frames`` (reported as a box without a detection) instead of being dropped, so a boxer behind his
+  opponent keeps his box and id (its velocity damped so that the prediction does not run away);
 * re-identification: an unmatched detection is first compared with lost tracks by long-term appearance only
   (position-free, so a boxer re-entering after an occlusion or from across the ring gets his id back); a new id is
   born only after ``min_hits`` consecutive detections and, when ``max_tracks`` is set (the bout's number of
@@ -26,7 +30,7 @@ from scipy.optimize import linear_sum_assignment
 
 from ringcap.errors import ConfigError
 from ringcap.eval.tracking import box_iou
-from ringcap.track.appearance import bhattacharyya, box_histograms
+from ringcap.track.appearance import bhattacharyya, box_histograms, without_shared
 from ringcap.track.kalman import BoxKalman
 
 INFEASIBLE = 1e6
@@ -47,6 +51,9 @@ class TrackerSettings:
     min_score: float = 0.3  # detections below this score never start or revive a track
     memory_rate: float = 0.1  # weight of a new clean view in the long-term appearance memory
     clean_iou: float = 0.05  # a detection overlapping another by more than this is not 'clean'
+    max_coast_frames: int = 30  # a hidden confirmed track is carried on its prediction this long
+    hidden_ioa: float = 0.5  # ... where this fraction of its predicted box lies inside another's detection
+    coast_velocity_decay: float = 0.85  # per carried frame, of the Kalman velocity
 
     def __post_init__(self) -> None:
         self.validate()
@@ -56,6 +63,9 @@ class TrackerSettings:
             raise ConfigError(f"tracking.max_tracks must be >= 0 or null, got {self.max_tracks}")
         if self.min_hits < 1 or self.max_lost_frames < 0:
             raise ConfigError("tracking.min_hits must be >= 1 and max_lost_frames >= 0")
+        if self.max_coast_frames < 0 or not 0 < self.hidden_ioa <= 1 or not 0 <= self.coast_velocity_decay <= 1:
+            raise ConfigError("tracking.max_coast_frames must be >= 0, hidden_ioa in (0, 1], "
+                              "coast_velocity_decay in [0, 1]")
         if not 0 < self.memory_rate <= 1:
             raise ConfigError(f"tracking.memory_rate must lie in (0, 1], got {self.memory_rate}")
 
@@ -69,6 +79,7 @@ class _Track:
     hits: int = 1
     last_frame: int = 0
     has_clean_view: bool = False
+    coasted: int = 0  # consecutive frames carried on the prediction (hidden)
     history: list[int] = field(default_factory=list)
 
     def remember(self, hist: np.ndarray, clean: bool, rate: float) -> None:
@@ -78,9 +89,18 @@ class _Track:
             self.has_clean_view = True
 
 
+@dataclass(frozen=True, eq=False)
+class TrackedFrame:
+    """One frame's tracker output: ``ids`` (M,) track id per detection (-1: not (yet) in a confirmed track);
+    ``carried_ids`` (K,) and ``carried_boxes`` (K, 4) px the hidden tracks carried on their predictions."""
+
+    ids: np.ndarray
+    carried_ids: np.ndarray
+    carried_boxes: np.ndarray
+
+
 class Tracker:
-    """Online tracker for one camera. ``update(frame_index, frame, boxes, scores)`` -> (M,) track id per detection
-    (-1 for detections not (yet) in a confirmed track)."""
+    """Online tracker for one camera: ``update(frame_index, frame, boxes, scores)`` -> :class:`TrackedFrame`."""
 
     def __init__(self, settings: TrackerSettings, max_tracks: int = 0) -> None:
         settings.validate()
@@ -94,12 +114,16 @@ class Tracker:
               ) -> np.ndarray:
         iou = box_iou(predicted, boxes)  # (T, M)
         mem = np.stack([t.long_memory if t.has_clean_view else t.short_memory for t in tracks])
-        app = np.minimum(bhattacharyya(mem, hists), bhattacharyya(np.stack([t.short_memory for t in tracks]), hists))
+        short = np.stack([t.short_memory for t in tracks])
+        ref = self._identities()
+        own = without_shared(hists, ref)
+        app = np.minimum(bhattacharyya(without_shared(mem, ref), own), bhattacharyya(without_shared(short, ref), own))
         cost = self.s.iou_weight * (1 - iou) + self.s.appearance_weight * app
         cost[(iou < self.s.min_iou) | (app > self.s.max_appearance_distance)] = INFEASIBLE
         return cost
 
-    def update(self, frame_index: int, frame_bgr: np.ndarray, boxes: np.ndarray, scores: np.ndarray) -> np.ndarray:
+    def update(self, frame_index: int, frame_bgr: np.ndarray, boxes: np.ndarray, scores: np.ndarray
+               ) -> TrackedFrame:
         boxes = np.asarray(boxes, np.float64).reshape(-1, 4)
         scores = np.asarray(scores, np.float64).reshape(-1)
         self._frame = frame_index
@@ -124,27 +148,39 @@ class Tracker:
                 matched_tracks.add(r)
                 assigned[c] = True
 
-        # 2. Unmatched active tracks go lost (confirmed) or die (tentative).
-        still = []
+        # 2. Unmatched active tracks are carried while hidden behind a detection, else go lost (confirmed) or die
+        #    (tentative).
+        still, carried = [], []
         for i, t in enumerate(self.active):
             if i in matched_tracks:
                 still.append(t)
+            elif t.track_id >= 0 and t.coasted < self.s.max_coast_frames and self._hidden(predicted[i], boxes):
+                t.coasted += 1
+                t.kalman.x[4:] *= self.s.coast_velocity_decay
+                t.last_box = predicted[i]  # type: ignore[attr-defined]
+                still.append(t)
+                carried.append(t)
             elif t.track_id >= 0:
+                t.coasted = 0
                 t.kalman.stop()
                 self.lost.append(t)
         self.active = still
         self.lost = [t for t in self.lost if frame_index - t.last_frame <= self.s.max_lost_frames]
 
-        # 3. Left-over detections: revive a lost id by appearance, else start a tentative track.
+        # 3. Left-over detections: give a carried (hidden) or lost id back by appearance, else start a tentative
+        #    track.
         for c in np.nonzero(~assigned & (scores >= self.s.min_score))[0]:
             if self._overlaps_confirmed(boxes[c]):
                 continue  # a second box on a person already tracked this frame (a split or a limb)
-            track = self._reidentify(hists[c])
+            track = self._reidentify(hists[c], carried + self.lost)
             if track is not None:
-                self.lost.remove(track)
+                if track in carried:
+                    carried.remove(track)
+                else:
+                    self.lost.remove(track)
+                    self.active.append(track)
                 track.kalman = BoxKalman(boxes[c])
                 self._apply(track, frame_index, boxes[c], hists[c], clean[c])
-                self.active.append(track)
             else:
                 t = _Track(-1, BoxKalman(boxes[c]), hists[c].copy(), hists[c].copy(), last_frame=frame_index,
                            has_clean_view=bool(clean[c]))
@@ -156,7 +192,7 @@ class Tracker:
         for i, t in enumerate(self.active):
             if t.track_id >= 0:
                 continue
-            lost = self._reidentify(t.short_memory)
+            lost = self._reidentify(t.short_memory, self.lost)
             if lost is not None:
                 self.lost.remove(lost)
                 lost.kalman, lost.last_frame, lost.last_box = t.kalman, t.last_frame, t.last_box  # type: ignore
@@ -169,9 +205,22 @@ class Tracker:
         for t in self.active:
             if t.track_id >= 0 and t.last_frame == frame_index:
                 ids[self._index_of(t, boxes)] = t.track_id
-        return ids
+        carried = [t for t in carried if t in self.active]
+        return TrackedFrame(ids, np.array([t.track_id for t in carried], np.int64),
+                            np.array([t.last_box for t in carried], np.float64).reshape(-1, 4))  # type: ignore
+
+    def _hidden(self, predicted: np.ndarray, boxes: np.ndarray) -> bool:
+        """Whether ``hidden_ioa`` of the (4,) predicted box lies inside one of this frame's (M, 4) detections."""
+        if len(boxes) == 0:
+            return False
+        x0, y0 = np.maximum(predicted[:2], boxes[:, :2]).T
+        x1, y1 = np.minimum(predicted[2:], boxes[:, 2:]).T
+        inter = np.clip(x1 - x0, 0, None) * np.clip(y1 - y0, 0, None)
+        area = max((predicted[2] - predicted[0]) * (predicted[3] - predicted[1]), 1e-9)
+        return bool(inter.max() / area >= self.s.hidden_ioa)
 
     def _apply(self, t: _Track, frame_index: int, box: np.ndarray, hist: np.ndarray, clean: bool) -> None:
+        t.coasted = 0
         t.kalman.update(box)
         t.hits = t.hits + 1 if t.last_frame == frame_index - 1 else 1
         t.last_frame = frame_index
@@ -190,13 +239,20 @@ class Tracker:
     def _id_free(self) -> bool:
         return self.max_tracks == 0 or self.next_id < self.max_tracks
 
-    def _reidentify(self, hist: np.ndarray) -> _Track | None:
-        if not self.lost:
+    def _identities(self) -> np.ndarray:
+        """(K, D) long-term appearance of every confirmed id seen cleanly (active or lost)."""
+        mem = [t.long_memory for t in self.active + self.lost if t.track_id >= 0 and t.has_clean_view]
+        return np.stack(mem) if mem else np.zeros((0, 0))
+
+    def _reidentify(self, hist: np.ndarray, pool: list[_Track]) -> _Track | None:
+        """The track of ``pool`` (carried or lost) whose long-term appearance is closest to ``hist``, if close."""
+        if not pool:
             return None
-        mem = np.stack([t.long_memory for t in self.lost])
-        dist = bhattacharyya(hist[None], mem)[0]
+        mem = np.stack([t.long_memory for t in pool])
+        ref = self._identities()
+        dist = bhattacharyya(without_shared(hist[None], ref), without_shared(mem, ref))[0]
         best = int(np.argmin(dist))
-        # With every id in use, the person must be one of the lost ones: revive the closest even if it looks off.
+        # With every id in use, the person must be one of the unseen ones: take the closest even if it looks off.
         if dist[best] <= self.s.reid_distance or (not self._id_free() and dist[best] <= 2 * self.s.reid_distance):
-            return self.lost[best]
+            return pool[best]
         return None
