@@ -8,7 +8,8 @@ Per model, the same crops in the same batches of ``--batch``:
 - bare: ``session.run`` on pre-normalised (B, 3, 256, 192) float32 blobs only;
 - stage: :meth:`PoseEstimator.crops_of` (affine crops) + :meth:`PoseEstimator.estimate` (normalisation, run, DARK
   decoding, mapping to frame px) from decoded frames held in memory;
-- stage + video (demo model only): :func:`ringcap.pose2d.pose_camera` on the camera's mp4, decoding included.
+- stage + video (demo model only): :func:`ringcap.pose2d.pose_camera` on the camera's mp4, decoding included (the
+  stage runs the model in a worker thread while it decodes and crops the next batch), over the bare time.
 Each timing is the median of ``--repeats`` runs after a warm-up run.
 """
 
@@ -57,7 +58,7 @@ def load(bout: Path, camera: str, n_frames: int) -> tuple[list[np.ndarray], list
     return frames, boxes, tracks
 
 
-def bench_model(name: str, settings: PoseSettings, frames, boxes, batch: int, repeats: int) -> None:
+def bench_model(name: str, settings: PoseSettings, frames, boxes, batch: int, repeats: int) -> float:
     est = PoseEstimator(settings)
     prepared = [est.crops_of(img, b) for img, b in zip(frames, boxes)]
     crops = np.concatenate([p[0] for p in prepared])
@@ -76,7 +77,8 @@ def bench_model(name: str, settings: PoseSettings, frames, boxes, batch: int, re
 
     t_bare, t_stage = median_time(bare, repeats), median_time(stage, repeats)
     print(f"{name:28s} {n:5d} crops  bare run {n / t_bare:8.1f} crops/s  stage {n / t_stage:8.1f} crops/s  "
-          f"stage/bare {t_bare / t_stage:.3f}")
+          f"stage/bare {t_bare / t_stage:.3f} (sequential)")
+    return t_bare
 
 
 def main() -> None:
@@ -94,10 +96,11 @@ def main() -> None:
     print(f"{len(frames)} frames of {args.bout.name}/{args.camera}, batch {args.batch}, {args.threads} threads, "
           f"CPU ({os.cpu_count()} cores visible)")
     demo = PoseSettings(threads=args.threads, batch_size=args.batch)
-    bench_model("demo (ringcap_pose.onnx)", demo, frames, boxes, args.batch, args.repeats)
+    t_bare = bench_model("demo (ringcap_pose.onnx)", demo, frames, boxes, args.batch, args.repeats)
     video = args.bout / "videos" / f"{args.camera}.mp4"
     t_video = median_time(lambda: pose_camera(video, tracks, demo, n_frames=args.frames), args.repeats)
-    print(f"{'demo, pose_camera + video':28s} {len(tracks):5d} crops  end to end {len(tracks) / t_video:8.1f} crops/s")
+    print(f"{'demo, pose_camera + video':28s} {len(tracks):5d} crops  end to end {len(tracks) / t_video:8.1f} crops/s"
+          f"  end-to-end/bare {t_bare / t_video:.3f} (decoding included; model runs overlap the next batch's crops)")
     if not args.skip_vitpose:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "vitpose_b_random.onnx"

@@ -87,7 +87,14 @@ class PoseEstimator:
         scores (N, 17) in [0, 1]."""
         if len(crops_bgr) == 0:
             return np.zeros((0, 17, 2), np.float32), np.zeros((0, 17), np.float32)
-        blob = normalize_crops(crops_bgr)
+        return self.infer(normalize_crops(crops_bgr), center, scale)
+
+    def infer(self, blob: np.ndarray, center: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Normalised crops (N, 3, h, w) float32 (:func:`~ringcap.pose2d.crop.normalize_crops`) -> keypoints
+        (N, 17, 2) frame px, scores (N, 17): the model run and the decoding, without the Python-heavy crop work (so
+        that it can overlap the next batch's preparation in another thread: onnxruntime releases the GIL)."""
+        if len(blob) == 0:
+            return np.zeros((0, 17, 2), np.float32), np.zeros((0, 17), np.float32)
         heat = self.run(blob)
         if self.settings.flip_test:
             flipped = self.run(np.ascontiguousarray(blob[..., ::-1]))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -14,6 +15,7 @@ from ringcap.eval.keypoints2d import pck
 from ringcap.eval.tracking import box_iou
 from ringcap.io.ground_truth import fixed_list_to_numpy
 from ringcap.io.keypoints2d import Keypoints2D
+from ringcap.pose2d.crop import normalize_crops
 from ringcap.pose2d.estimator import PoseEstimator, PoseSettings
 from ringcap.track.frames import video_frames
 from ringcap.track.table import Tracks
@@ -27,6 +29,8 @@ def pose_camera(video: str | os.PathLike[str], tracks: Tracks, settings: PoseSet
     """Top-down pose of every tracked box -> Keypoints2D (frames on the bout timeline: video frame + offset).
 
     Crops of ``FRAMES_PER_BATCH`` frames are batched into one model call; frames that do not decode keep no rows.
+    The model runs in a worker thread on one batch while this thread decodes and crops the next (one batch in
+    flight, so memory stays bounded).
     """
     estimator = PoseEstimator(settings)
     order = np.argsort(tracks.frame, kind="stable")
@@ -34,29 +38,40 @@ def pose_camera(video: str | os.PathLike[str], tracks: Tracks, settings: PoseSet
     wanted = set(int(f) for f in np.unique(tracks.frame))
     parts: list[Keypoints2D] = []
     pending: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []  # crops, centre, scale, row idx
+    in_flight: list[tuple[Future, np.ndarray]] = []
+
+    def collect() -> None:
+        for future, idx in in_flight:
+            xy, conf = future.result()
+            parts.append(Keypoints2D(tracks.frame[idx] + frame_offset, np.full(len(idx), tracks.camera),
+                                     tracks.track_id[idx], xy, conf, tracks.box[idx]))
+        in_flight.clear()
 
     def flush() -> None:
         if not pending:
             return
         crops, center, scale, idx = (np.concatenate(p) for p in zip(*pending))
-        xy, conf = estimator.estimate(crops, center, scale)
-        parts.append(Keypoints2D(tracks.frame[idx] + frame_offset, np.full(len(idx), tracks.camera),
-                                 tracks.track_id[idx], xy, conf, tracks.box[idx]))
         pending.clear()
+        blob = normalize_crops(crops)
+        collect()
+        in_flight.append((worker.submit(estimator.infer, blob, center, scale), idx))
 
     last = max(wanted) + 1 if wanted else 0
-    try:
-        for index, image in video_frames(video, tracks.camera, min(n_frames or last, last), max_bad_frames):
-            if image is None or index not in wanted:
-                continue
-            idx = order[np.searchsorted(frames_sorted, index, "left"):np.searchsorted(frames_sorted, index, "right")]
-            crops, center, scale = estimator.crops_of(image, tracks.box[idx])
-            pending.append((crops, center, scale, idx))
-            if len(pending) >= FRAMES_PER_BATCH:
-                flush()
-    except VideoError as exc:
-        raise StageError(str(exc), bout=bout, camera=tracks.camera) from exc
-    flush()
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="pose2d") as worker:
+        try:
+            for index, image in video_frames(video, tracks.camera, min(n_frames or last, last), max_bad_frames):
+                if image is None or index not in wanted:
+                    continue
+                idx = order[np.searchsorted(frames_sorted, index, "left"):
+                            np.searchsorted(frames_sorted, index, "right")]
+                crops, center, scale = estimator.crops_of(image, tracks.box[idx])
+                pending.append((crops, center, scale, idx))
+                if len(pending) >= FRAMES_PER_BATCH:
+                    flush()
+        except VideoError as exc:
+            raise StageError(str(exc), bout=bout, camera=tracks.camera) from exc
+        flush()
+        collect()
     return Keypoints2D.concat(parts).sorted()
 
 
