@@ -7,12 +7,13 @@ import mujoco
 import numpy as np
 import pyarrow as pa
 import pytest
+from scipy.spatial.transform import Rotation
 
 from ringcap.body import forward_numpy, load_body_model, rest_joints
 from ringcap.io import ground_truth as gt
 from ringcap.physics import (PHYSICS_SCHEMA, PhysicsSettings, SmplSequence, TrackingSettings, build_bout_model,
                              build_humanoids, perturb, person_body, physics_metrics, to_table, track_bout)
-from ringcap.physics.floor import TOES, floor_consistent_qpos, floor_lift, hinge_columns, lowest_point_z
+from ringcap.physics.floor import TOES, floor_consistent_qpos, floor_lift, hinge_columns, lowest_point_z, smooth_qpos
 from ringcap.physics.ilqr import CostExpansion, Trajectory, solve
 from ringcap.physics.mpc import build_reference
 from ringcap.physics.problem import PersonProblem
@@ -185,8 +186,9 @@ def test_mjcf_round_trips(body, bout):
     np.testing.assert_allclose(again.actuator_gainprm[:, 0], model.model.actuator_gainprm[:, 0], rtol=1e-4)
 
 
-def test_cost_gradient_matches_finite_differences(body, bout):
-    settings = PhysicsSettings()
+@pytest.mark.parametrize("world_offsets", [True, False])
+def test_cost_gradient_matches_finite_differences(body, bout, world_offsets):
+    settings = PhysicsSettings(tracking=TrackingSettings(world_offsets=world_offsets))
     fit = replace(bout, transl=bout.transl.copy())
     # move person 1 into person 0 so that the collision term is active
     fit.transl[1, :, :2] = fit.transl[0, :, :2] + 0.45 * (fit.transl[1, :, :2] - fit.transl[0, :, :2]) / np.linalg.norm(
@@ -275,6 +277,25 @@ def test_floor_lift_is_smooth_and_never_below_the_raw_lift():
     assert np.all(lift >= np.maximum(0.0, -lowest) - 1e-12)
     assert np.all(lift[:5] == 0.0) and np.all(lift[-5:] == 0.0)  # far from the sunk stretch nothing moves
     assert np.abs(np.diff(lift)).max() <= np.abs(np.diff(np.maximum(0.0, -lowest))).max()
+
+
+def test_smooth_qpos_low_passes_and_keeps_unit_quaternions():
+    rng = np.random.default_rng(5)
+    t = np.arange(60) / 30.0
+    q = np.zeros((60, 70))
+    q[:, 0] = 0.5 * t  # a steady walk survives the filter (mode "nearest" keeps the ends close)
+    q[:, 3:7] = Rotation.from_rotvec(np.outer(np.sin(t), [0.0, 0.0, 0.3])).as_quat(scalar_first=True)
+    q[:, 7:] = np.sin(2.0 * t)[:, None] + rng.normal(0.0, 0.05, (60, 63))
+    q[1::2, 3:7] *= -1.0  # the same rotations with flipped signs must not average to zero
+    out = smooth_qpos(q, 1.0)
+    np.testing.assert_allclose(np.linalg.norm(out[:, 3:7], axis=1), 1.0, atol=1e-12)
+    angle = (Rotation.from_quat(out[:, 3:7], scalar_first=True).inv()
+             * Rotation.from_quat(q[:, 3:7], scalar_first=True)).magnitude()
+    assert angle.max() < 0.01
+    np.testing.assert_allclose(out[5:-5, 0], q[5:-5, 0], atol=1e-9)
+    rough = lambda a: np.abs(np.diff(a[:, 7:], 2, axis=0)).mean()  # noqa: E731
+    assert rough(out) < 0.3 * rough(q)
+    np.testing.assert_array_equal(smooth_qpos(q, 0.0), q)
 
 
 def test_floor_consistent_reference_stands_on_the_floor(body, bout):

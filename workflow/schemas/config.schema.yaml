@@ -930,6 +930,11 @@ properties:
             description: Turn the reference's soles level where a foot is near the floor (the fit does not observe foot pitch).
             type: boolean
             default: true
+          reference_smoothing_frames:
+            description: Gaussian sigma of the low-pass over time on the fit's root position, root orientation and joint angles before it becomes the reference (its frame-to-frame jitter makes the controls chatter); 0 turns it off, frames.
+            type: number
+            minimum: 0
+            default: 1.0
           horizon_s:
             description: iLQR planning horizon, s.
             type: number
@@ -955,13 +960,17 @@ properties:
             type: integer
             default: 2
           w_position:
-            description: Weight of the joint positions relative to the root frame (L_p), per m^2.
+            description: Weight of the joint positions relative to the root joint (L_p), per m^2.
             type: number
             default: 100.0
+          world_offsets:
+            description: Measure those relative positions in world axes (a trunk leaning or turned away from the reference costs at every joint) instead of in the root frame.
+            type: boolean
+            default: true
           w_root_position:
             description: Weight of the root position in the world (part of L_p), per m^2.
             type: number
-            default: 1000.0
+            default: 2000.0
           w_root_orientation:
             description: Weight of the root orientation in the world (part of L_p), per rad^2.
             type: number

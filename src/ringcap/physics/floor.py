@@ -4,6 +4,8 @@ A fit from 2D keypoints sets like COCO-17 does not observe the toes or the foot'
 into the floor (on a synthetic bout: toes 5-10 cm below it). A servo asked to follow such a pose pushes the foot
 through the floor and tips the humanoid over. :func:`floor_consistent_qpos` therefore
 
+0. low-passes the fit over time (:func:`smooth_qpos`, ``smoothing_frames``): a fit's frame-to-frame jitter asks
+   the servos for accelerations no body makes, and chasing it makes the controls chatter;
 1. zeroes the toe hinges (SMPL joints 10, 11), when ``flat_toes``;
 2. levels each foot near the floor: the ankle's rotation is turned (by the smallest world rotation) so that the
    sole is horizontal, fully when the ankle is within ``LEVEL_FULL_M`` of its standing height, fading out by
@@ -15,11 +17,12 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
 from ringcap.joints import SMPL24_PARENTS
 from ringcap.physics.humanoid import EULER_ORDER, HumanoidModel
-from ringcap.physics.reference import ROOT_Q, SmplSequence, person_qpos
+from ringcap.physics.reference import ROOT_Q, SmplSequence, person_qpos, quat_sign_continuous
 
 ANKLES = (7, 8)
 TOES = (10, 11)
@@ -74,14 +77,27 @@ def _levelled_local(parent_world: np.ndarray, ankle_world: np.ndarray, weight: f
     return Rotation.from_matrix(local).as_euler(order)
 
 
+def smooth_qpos(qpos: np.ndarray, sigma_frames: float) -> np.ndarray:
+    """(T, 70) person qpos low-passed over time: root position and hinge angles Gaussian-filtered (sigma
+    ``sigma_frames`` frames), the root quaternion filtered component-wise (sign-continuous) and renormalised."""
+    if sigma_frames <= 0 or len(qpos) < 3:
+        return qpos.copy()
+    out = gaussian_filter1d(qpos, sigma_frames, axis=0, mode="nearest")
+    quat = gaussian_filter1d(quat_sign_continuous(qpos[:, 3:7]), sigma_frames, axis=0, mode="nearest")
+    out[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    return out
+
+
 def floor_consistent_qpos(model: HumanoidModel, seq: SmplSequence, floor_z_m: float = 0.0,
-                          flat_toes: bool = True, level_feet: bool = True) -> list[np.ndarray]:
-    """Per person the (T, 70) humanoid qpos of the fit, made floor-consistent (see the module docstring)."""
+                          flat_toes: bool = True, level_feet: bool = True, smoothing_frames: float = 0.0
+                          ) -> list[np.ndarray]:
+    """Per person the (T, 70) humanoid qpos of the fit, low-passed by :func:`smooth_qpos` (``smoothing_frames``)
+    and made floor-consistent (see the module docstring)."""
     m = model.model
     d = mujoco.MjData(m)
     out = []
     for k, (body, ix) in enumerate(zip(model.persons, model.index)):
-        q = person_qpos(seq, k, body)
+        q = smooth_qpos(person_qpos(seq, k, body), smoothing_frames)
         if flat_toes:
             q[:, hinge_columns(TOES)] = 0.0
         # standing ankle height: the rest ankle above the lowest of its foot's two boxes (canonical Y is up)

@@ -94,14 +94,16 @@ def velocity_feedforward(model: HumanoidModel) -> np.ndarray:
 
 
 def build_reference(model: HumanoidModel, seq: SmplSequence, substeps: int, pad_steps: int,
-                    floor_z_m: float = 0.0, flat_toes: bool = True, level_feet: bool = True) -> Reference:
-    """Reference of every person at simulation steps (from :func:`floor_consistent_qpos`), padded by holding the
-    last frame for ``pad_steps``."""
+                    floor_z_m: float = 0.0, flat_toes: bool = True, level_feet: bool = True,
+                    smoothing_frames: float = 0.0) -> Reference:
+    """Reference of every person at simulation steps (from :func:`floor_consistent_qpos`, low-passed over
+    ``smoothing_frames``), padded by holding the last frame for ``pad_steps``."""
     m = model.model
     d = mujoco.MjData(m)
     dt = m.opt.timestep
     qpos, qvel = [], []
-    for q in floor_consistent_qpos(model, seq, floor_z_m, flat_toes, level_feet):
+    frames_qpos = floor_consistent_qpos(model, seq, floor_z_m, flat_toes, level_feet, smoothing_frames)
+    for q in frames_qpos:
         q = resample_qpos(q, substeps)
         q = np.concatenate([q, np.repeat(q[-1:], pad_steps, axis=0)])
         v = qvel_from_qpos(q, dt)
@@ -149,7 +151,8 @@ class Tracker:
         self.full.model.opt.timestep = dt
         self.K = len(model.persons)
         self.ref = build_reference(model, seq, self.n_sub, self.horizon + self.n_sub, settings.floor_z_m,
-                                   settings.tracking.flat_toes, settings.tracking.level_feet)
+                                   settings.tracking.flat_toes, settings.tracking.level_feet,
+                                   settings.tracking.reference_smoothing_frames)
         self.blocks = []
         self.problems = []
         for k in range(self.K):

@@ -11,8 +11,10 @@ kinematic geometry (mocap bodies following their current plans), with the poster
 that makes each servo a PD tracker of the reference angle *and* rate; the residuals are weighted separately, per
 unit of their bound. Targets are clamped to ``u_ref +- control_deviation_max_rad``. We do not add the
 ``||u_t - u_{t-1}||^2`` term: u_ref is already smooth, and the pull toward it keeps the controls from jumping.
-``p`` are the 23 non-root joints relative to the root frame. Transition Jacobians come from
-``mujoco.mjd_transitionFD`` every ``derivative_skip`` knots (linearly interpolated between); the cost's Gauss-Newton expansion is analytic (site and contact-point Jacobians).
+``p`` are the 23 non-root joints relative to the root joint, in world axes when ``world_offsets`` (then a trunk
+that leans or turns away from the reference costs at every joint, as it does in the MPJPE) else in the root frame.
+Transition Jacobians come from ``mujoco.mjd_transitionFD`` every ``derivative_skip`` knots (linearly interpolated
+between); the cost's Gauss-Newton expansion is analytic (site and contact-point Jacobians).
 Optimising one person at a time against the others' plans makes each derivative about 4x cheaper than on the joint
 model (cost grows with nv^2).
 """
@@ -167,8 +169,11 @@ class PersonProblem:
         ref = self.ref
         sites = d.site_xpos[self.idx.site]
         rot = d.xmat[self.idx.body[0]].reshape(3, 3)
-        prel = (sites[1:] - sites[0]) @ rot
-        c = self.s.w_position * float(np.sum((prel - ref.prel[k, step]) ** 2))
+        if self.s.world_offsets:
+            rel = (sites[1:] - sites[0]) - (ref.joints[k, step, 1:] - ref.joints[k, step, :1])
+        else:
+            rel = (sites[1:] - sites[0]) @ rot - ref.prel[k, step]
+        c = self.s.w_position * float(np.sum(rel ** 2))
         c += self.s.w_root_position * float(np.sum((sites[0] - ref.joints[k, step, 0]) ** 2))
         c += self.s.w_root_orientation * float(np.sum(_vee_skew(rot @ ref.root_mat[k, step].T) ** 2))
         dv = qvel[self.idx.dof] - ref.qvel[k, step]
@@ -216,6 +221,7 @@ class PersonProblem:
         jacp = np.zeros((3, nv))
         jacr = np.zeros((3, nv))
         site_jac = np.zeros((23, 3, nv))
+        root_jac = np.zeros((3, nv))
         order = self._ctrl_order
         for t in range(horizon + 1):
             step = self.start + t
@@ -228,11 +234,18 @@ class PersonProblem:
             rot = d.xmat[root_body].reshape(3, 3)
             for i, sid in enumerate(self.idx.site[1:]):
                 mujoco.mj_jacSite(m, d, site_jac[i], None, sid)
-            # p_rel = R^T (x_i - x_root) does not depend on the root's dofs; on the hinges it is R^T dx_i
-            jp = np.einsum("ba,ibv->iav", rot, site_jac)
-            jp[..., self.idx.dof[:6]] = 0.0
-            jp = jp.reshape(-1, nv)
-            rp = ((sites[1:] - sites[0]) @ rot - self.ref.prel[k, step]).reshape(-1)
+            if s.world_offsets:
+                # x_i - x_root in the world: the root's rotation moves every joint (a leaning trunk costs)
+                mujoco.mj_jacSite(m, d, root_jac, None, self.idx.site[0])
+                jp = (site_jac - root_jac[None]).reshape(-1, nv)
+                rp = ((sites[1:] - sites[0]) - (self.ref.joints[k, step, 1:] - self.ref.joints[k, step, :1])
+                      ).reshape(-1)
+            else:
+                # p_rel = R^T (x_i - x_root) does not depend on the root's dofs; on the hinges it is R^T dx_i
+                jp = np.einsum("ba,ibv->iav", rot, site_jac)
+                jp[..., self.idx.dof[:6]] = 0.0
+                jp = jp.reshape(-1, nv)
+                rp = ((sites[1:] - sites[0]) @ rot - self.ref.prel[k, step]).reshape(-1)
             gq = s.w_position * jp.T @ rp
             hq = s.w_position * jp.T @ jp
             mujoco.mj_jacBody(m, d, jacp, jacr, root_body)

@@ -50,14 +50,16 @@ class TrackingSettings:
 
     flat_toes: bool = True  # reference toe hinges set to zero (COCO-17 does not observe the toes)
     level_feet: bool = True  # reference soles turned level near the floor (the fit does not observe foot pitch)
+    reference_smoothing_frames: float = 1.0  # Gaussian sigma of the low-pass on the fit's qpos over time, frames
     horizon_s: float = 0.25
     derivative_skip: int = 8  # transition derivatives every this many knots, linearly interpolated between
     iterations: int = 1  # iLQR iterations per mocap frame (warm-started)
     first_iterations: int = 3  # iterations at the first frame (cold start)
     replan_every: int = 2  # iLQR iterations every this many mocap frames; between, the shifted plan with feedback
     threads: int = 2  # persons optimised in parallel (block updates, one thread per person)
-    w_position: float = 100.0  # joint positions relative to the body frame, per m^2
-    w_root_position: float = 1000.0  # root position, per m^2
+    w_position: float = 100.0  # joint positions relative to the root joint, per m^2
+    world_offsets: bool = True  # those offsets in world axes (a tilted trunk costs) instead of the root's frame
+    w_root_position: float = 2000.0  # root position, per m^2
     w_root_orientation: float = 30.0  # root orientation, per rad^2
     w_velocity: float = 0.01  # joint velocities, per (rad/s)^2 or (m/s)^2
     w_control: float = 4.0  # L_reg ||u - u_ref||^2, u_ref = q_ref + (kv + damping) / kp qdot_ref; per rad^2
@@ -75,6 +77,9 @@ class TrackingSettings:
             raise ConfigError("physics.tracking: horizon_s > 0, derivative_skip, iterations, first_iterations >= 1")
         if self.replan_every < 1:
             raise ConfigError(f"physics.tracking.replan_every must be >= 1, got {self.replan_every}")
+        if self.reference_smoothing_frames < 0:
+            raise ConfigError(f"physics.tracking.reference_smoothing_frames must be >= 0, got "
+                              f"{self.reference_smoothing_frames}")
         if self.threads < 1:
             raise ConfigError(f"physics.tracking.threads must be >= 1, got {self.threads}")
 
