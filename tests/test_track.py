@@ -258,3 +258,38 @@ def test_qa_strip_draws_boxes_and_keypoints_in_the_track_colour():
     assert np.abs(out[120, 100].astype(int) - colour).max() < 40  # left edge of the box
     assert np.abs(out[60, 160].astype(int) - colour).max() < 40  # the keypoint
     assert out[120, 160].max() == 0  # inside the box: untouched
+
+
+def _identity_rows(n_frames: int = 80, gap_px: float = 60.0):
+    """Two persons side by side (centres ``gap_px`` apart, boxes 100 px tall) with distinct colour histograms."""
+    red, blue = np.zeros(19), np.zeros(19)
+    red[[0, 1]], red[18] = (0.3, 0.2), 0.5  # red trunks + neutral
+    blue[[12, 13]], blue[18] = (0.3, 0.2), 0.5
+    frame = np.repeat(np.arange(n_frames), 2)
+    person = np.tile([0, 1], n_frames)
+    x = np.where(person == 0, 100.0, 100.0 + gap_px) + 0.5 * frame
+    box = np.stack([x - 20, np.full_like(x, 50), x + 20, np.full_like(x, 150)], axis=1)
+    hist = np.where(person[:, None] == 0, red, blue)
+    return frame, person, box, hist
+
+
+def test_identity_smoothing_undoes_a_lasting_swap_and_a_flip_and_keeps_a_clean_labelling():
+    from ringcap.track.identity import IdentitySettings, smooth_identities
+
+    frame, person, box, hist = _identity_rows()
+    settings = IdentitySettings()
+    # A clean labelling stays as it is.
+    np.testing.assert_array_equal(smooth_identities(frame, person + 5, box, hist, settings), person + 5)
+    # The tracker swapped the ids at frame 40 for good (boxes 60 px apart: the swap is a jump of 0.6 heights).
+    swapped = np.where(frame >= 40, 1 - person, person)
+    out = smooth_identities(frame, swapped, box, hist, settings)
+    assert (out[person == 0] == out[person == 0][0]).all() and (out[person == 1] == out[person == 1][0]).all()
+    assert out[0] != out[1]
+    # A one-frame flip is undone by motion alone, even with no appearance evidence.
+    flipped = np.where(frame == 30, 1 - person, person)
+    no_colour = np.full_like(hist, np.nan)
+    out = smooth_identities(frame, flipped, box, no_colour, settings)
+    np.testing.assert_array_equal(out, person)
+    # Switched off, nothing changes.
+    np.testing.assert_array_equal(smooth_identities(frame, swapped, box, hist, IdentitySettings(enabled=False)),
+                                  swapped)

@@ -507,6 +507,38 @@ properties:
         - number
         - 'null'
         default: null
+      identity:
+        description: Offline identity smoothing of each camera's tracks (Viterbi over id permutations with the
+          whole video in view; ringcap.track.identity).
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled:
+            description: Relabel the online tracks (false keeps the online tracker's ids).
+            type: boolean
+            default: true
+          switch_cost:
+            description: Cost of a change of the id permutation, appearance-distance units.
+            type: number
+            minimum: 0
+            default: 0.5
+          motion_weight:
+            description: Cost per box height that an identity's box centre moves between frames.
+            type: number
+            minimum: 0
+            default: 10.0
+          rounds:
+            description: Viterbi and appearance-memory re-estimation rounds, count.
+            type: integer
+            minimum: 1
+            default: 3
+          seed_frames:
+            description: Each id's first appearance memory comes from its first rows within this many frames,
+              frames.
+            type: integer
+            minimum: 1
+            default: 30
   pose2d:
     type: object
     default: {}

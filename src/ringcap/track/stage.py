@@ -14,6 +14,7 @@ from ringcap.detect import Detector, DetectorSettings
 from ringcap.errors import StageError, VideoError
 from ringcap.eval.tracking import tracking_metrics
 from ringcap.track.frames import video_frames
+from ringcap.track.identity import IdentitySettings, smooth_identities
 from ringcap.track.table import Tracks
 from ringcap.track.tracker import Tracker, TrackerSettings
 
@@ -27,6 +28,7 @@ class TrackStageSettings:
 
     detector: DetectorSettings = field(default_factory=DetectorSettings)
     tracker: TrackerSettings = field(default_factory=TrackerSettings)
+    identity: IdentitySettings = field(default_factory=IdentitySettings)
     max_bad_frames: int = 10  # undecodable frames tolerated per video (skipped, no detections)
     max_empty_s: float | None = None  # fail when no person is detected for this long (None: only warn)
 
@@ -38,7 +40,7 @@ def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStag
     ``empty_spans`` (frame ranges without any detection, video frames))."""
     detector = Detector(settings.detector)
     tracker = Tracker(settings.tracker, max_tracks=n_boxers)
-    rows: dict[str, list] = {"frame": [], "track_id": [], "box": [], "score": []}
+    rows: dict[str, list] = {"frame": [], "track_id": [], "box": [], "score": [], "hist": []}
     bad: list[int] = []
     empty_spans: list[list[int]] = []
     read = 0
@@ -55,17 +57,19 @@ def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStag
                 else:
                     empty_spans.append([index, index])
             tracked = tracker.update(index, image, boxes, scores)
-            for box, score, tid in zip(boxes, scores, tracked.ids):
+            for box, score, tid, hist in zip(boxes, scores, tracked.ids, tracked.hists):
                 if tid >= 0:
                     rows["frame"].append(index)
                     rows["track_id"].append(tid)
                     rows["box"].append(box)
                     rows["score"].append(score)
+                    rows["hist"].append(hist)
             for box, tid in zip(tracked.carried_boxes, tracked.carried_ids):  # hidden: no detection, score 0
                 rows["frame"].append(index)
                 rows["track_id"].append(tid)
                 rows["box"].append(box)
                 rows["score"].append(0.0)
+                rows["hist"].append(np.full(tracked.hists.shape[1], np.nan, np.float32))
     except VideoError as exc:
         raise StageError(str(exc), bout=bout, camera=camera) from exc
     if read == 0:
@@ -79,8 +83,15 @@ def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStag
         raise StageError(f"no person detected in frames {a}..{b} ({longest / fps:.1f} s > tracking.max_empty_s = "
                          f"{settings.max_empty_s} s)", bout=bout, camera=camera)
     frame = np.asarray(rows["frame"], np.int64)
-    tracks = Tracks(camera, frame, frame + frame_offset, np.asarray(rows["track_id"], np.int64),
-                    np.asarray(rows["box"], np.float32).reshape(-1, 4), np.asarray(rows["score"], np.float32))
+    track_id = np.asarray(rows["track_id"], np.int64)
+    box = np.asarray(rows["box"], np.float32).reshape(-1, 4)
+    if len(frame):
+        smoothed = smooth_identities(frame, track_id, box.astype(np.float64),
+                                     np.asarray(rows["hist"], np.float64), settings.identity)
+        log.info("camera %s: identity smoothing relabelled %d of %d rows", camera,
+                 int((smoothed != track_id).sum()), len(frame))
+        track_id = smoothed
+    tracks = Tracks(camera, frame, frame + frame_offset, track_id, box, np.asarray(rows["score"], np.float32))
     return tracks, {"n_frames": read, "bad_frames": bad, "empty_spans": empty_spans,
                     "n_tracks": int(len(np.unique(tracks.track_id)))}
 

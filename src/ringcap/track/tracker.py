@@ -92,11 +92,13 @@ class _Track:
 @dataclass(frozen=True, eq=False)
 class TrackedFrame:
     """One frame's tracker output: ``ids`` (M,) track id per detection (-1: not (yet) in a confirmed track);
-    ``carried_ids`` (K,) and ``carried_boxes`` (K, 4) px the hidden tracks carried on their predictions."""
+    ``carried_ids`` (K,) and ``carried_boxes`` (K, 4) px the hidden tracks carried on their predictions;
+    ``hists`` (M, D) the detections' appearance histograms (:func:`~ringcap.track.appearance.box_histograms`)."""
 
     ids: np.ndarray
     carried_ids: np.ndarray
     carried_boxes: np.ndarray
+    hists: np.ndarray
 
 
 class Tracker:
@@ -207,7 +209,8 @@ class Tracker:
                 ids[self._index_of(t, boxes)] = t.track_id
         carried = [t for t in carried if t in self.active]
         return TrackedFrame(ids, np.array([t.track_id for t in carried], np.int64),
-                            np.array([t.last_box for t in carried], np.float64).reshape(-1, 4))  # type: ignore
+                            np.array([t.last_box for t in carried], np.float64).reshape(-1, 4),  # type: ignore
+                            hists)
 
     def _hidden(self, predicted: np.ndarray, boxes: np.ndarray) -> bool:
         """Whether ``hidden_ioa`` of the (4,) predicted box lies inside one of this frame's (M, 4) detections."""
