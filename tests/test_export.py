@@ -375,12 +375,18 @@ def test_export_and_dataset_rules_end_to_end(tiny_synthetic_bout, tmp_path):
             validate_table(path)
         exported = tmp_path / "results" / "export" / "tiny" / camset
         summary = json.loads((exported / "export.json").read_text())
-        assert summary["smpl_source"] == "fit" and summary["files"]["usd"] == [f"tiny_{camset}.usd"]
-        assert validation_errors(exported / f"tiny_{camset}.usd") == []
-        assert sorted(p.name for p in exported.glob("*.npz")) == ["person0_poses.npz", "person1_poses.npz"]
-    # Physics runs on the camera sets of config physics_camsets (default: all) and lands in their partitions.
+        physics = ["_physics"] if camset == "all" else []  # physics runs on config physics_camsets (default: all)
+        assert summary["smpl_source"] == "fit"
+        assert summary["files"]["usd"] == [f"tiny_{camset}{x}.usd" for x in ["", *physics]]
+        for name in summary["files"]["usd"]:
+            assert validation_errors(exported / name) == []
+        assert sorted(p.name for p in exported.glob("*.npz")) == sorted(
+            f"person{k}{x}_poses.npz" for k in (0, 1) for x in ["", *physics])
+    # Physics lands in its camera sets' partitions, and its USD skeletons pose as the simulated joints.
     assert (partition_dir(root, "tiny", "all") / "physics.parquet").is_file()
     assert not (partition_dir(root, "tiny", "pair") / "physics.parquet").exists()
+    _assert_usd_joints_match(tmp_path / "results" / "export" / "tiny" / "all" / "tiny_all_physics.usd",
+                             pq.read_table(partition_dir(root, "tiny", "all") / "physics.parquet"))
     qa = json.loads((tmp_path / "results" / "qa" / "tiny" / "all" / "metrics.json").read_text())["stages"]
     assert qa["physics"]["falls"] == 0 and "fit" in qa and "physics" not in json.loads(
         (tmp_path / "results" / "qa" / "tiny" / "pair" / "metrics.json").read_text())["stages"]
@@ -391,6 +397,55 @@ def test_export_and_dataset_rules_end_to_end(tiny_synthetic_bout, tmp_path):
     # modification times only: other stages' code may change under a shared tree while this test runs.)
     dry = run_snakemake(tmp_path, "-n", "--rerun-triggers", "mtime")
     assert "Nothing to be done" in dry.stdout + dry.stderr, dry.stdout[-3000:]
+
+
+def _assert_usd_joints_match(path, physics_table) -> None:
+    """Every boxer's USD skeleton joints equal the physics table's simulated SMPL24 joints (float32 storage)."""
+    from pxr import Usd, UsdSkel
+
+    stage = Usd.Stage.Open(str(path))
+    cache = UsdSkel.Cache()
+    person = physics_table["person_id"].to_numpy()
+    frame = physics_table["frame"].to_numpy()
+    simulated = gt.fixed_list_to_numpy(physics_table["smpl24_m"], (24, 3))
+    for pid in np.unique(person):
+        root = UsdSkel.Root(stage.GetPrimAtPath(f"/Bout/Boxers/person_{pid}"))
+        cache.Populate(root, Usd.PrimDefaultPredicate)
+        query = cache.GetSkelQuery(UsdSkel.Skeleton(root.GetPrim().GetChild("Skel")))
+        for row in np.flatnonzero(person == pid)[::7]:
+            world = np.array(query.ComputeJointSkelTransforms(Usd.TimeCode(float(frame[row]))))[:, 3, :3]
+            np.testing.assert_allclose(world, simulated[row], atol=2e-5)
+
+
+def test_physics_motion_comes_back_to_smpl_exactly_and_a_stale_result_is_refused(motions, body):
+    from ringcap.export import smpl_motions_from_physics
+    from ringcap.physics.humanoid import person_body
+    from ringcap.physics.reference import SmplSequence, person_qpos
+
+    rows = {"frame": [], "person_id": [], "qpos": [], "smpl24_m": []}
+    for m in motions:
+        seq = SmplSequence(m.frame, np.array([m.person_id]), m.betas[None], m.global_orient[None],
+                           m.body_pose[None], m.transl[None])
+        qpos = person_qpos(seq, 0, person_body(body, m.betas))
+        rows["frame"] += list(m.frame)
+        rows["person_id"] += [m.person_id] * m.n_frames
+        rows["qpos"] += list(qpos)
+        rows["smpl24_m"] += list(forward_numpy(body, m.betas, m.global_orient, m.body_pose, m.transl)[1]
+                                 .reshape(-1, 72))
+    table = pa.table({"frame": rows["frame"], "person_id": rows["person_id"],
+                      "qpos": pa.array(rows["qpos"], pa.list_(pa.float64(), 70)),
+                      "smpl24_m": pa.array(rows["smpl24_m"], pa.list_(pa.float64(), 72))})
+    back = smpl_motions_from_physics(table, list(motions), body)
+    for m, b in zip(motions, back):
+        np.testing.assert_array_equal(b.frame, m.frame)
+        # joints, not vertices: the humanoids weld the hands to the wrists, so hand rotations do not come back
+        np.testing.assert_allclose(forward_numpy(body, b.betas, b.global_orient, b.body_pose, b.transl)[1],
+                                   forward_numpy(body, m.betas, m.global_orient, m.body_pose, m.transl)[1],
+                                   atol=1e-9)
+    other_shapes = [type(m)(m.person_id, m.frame, m.betas + 0.5, m.global_orient, m.body_pose, m.transl)
+                    for m in motions]
+    with pytest.raises(StageError, match="other shapes than the fit"):
+        smpl_motions_from_physics(table, other_shapes, body)
 
 
 def test_smpl_source_choice():

@@ -33,7 +33,7 @@ rule export:
         smpl=lambda wc: EXPORT_SMPL[(wc.bout, wc.camset)],
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
         body_model=config.get("fit", {}).get("body_model_path"),  # the body model the fit used (None: shipped)
-        code=code_hash("export", "body", "io"),
+        code=code_hash("export", "body", "io", "physics.humanoid", "physics.reference"),
     log:
         "logs/export/{bout}/{camset}.log",
     benchmark:

@@ -5,7 +5,8 @@ from pathlib import Path
 
 from ringcap.body import load_body_model
 from ringcap.export import (ExportSettings, export_bout, joint_tracks_from_joints3d, partition_tables,
-                            read_stage_table, smpl_motions_from_table, write_partition)
+                            read_stage_table, smpl_motions_from_physics, smpl_motions_from_table,
+                            write_partition)
 from ringcap.io.calibration import read_calibration
 from ringcap.logs import job_logging
 from ringcap.settings import parse_settings
@@ -18,9 +19,11 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
     smpl_path, smpl_source = params.smpl.path, params.smpl.source
     motions = smpl_motions_from_table(read_stage_table(smpl_path)[0], where=smpl_path) if smpl_path else None
     tracks = joint_tracks_from_joints3d(read_stage_table(inp.joints3d)[0], where=inp.joints3d)
+    body = load_body_model(params.body_model)
+    physics = (smpl_motions_from_physics(read_stage_table(inp.physics[0])[0], motions, body, where=inp.physics[0])
+               if inp.physics and motions else None)
     export_bout(snakemake.output.export, bout=wc.bout, camset=wc.camset, fps_hz=fps, joints=tracks, motions=motions,
-                smpl_source=smpl_source or "none", body=load_body_model(params.body_model), rig=rig,
-                settings=settings)
+                smpl_source=smpl_source or "none", body=body, rig=rig, settings=settings, physics_motions=physics)
     sources = {"keypoints2d": inp.keypoints, "association": [inp.association], "joints3d": [inp.joints3d]}
     if smpl_source == "fit":
         sources["smpl_fit"] = list(inp.smpl)

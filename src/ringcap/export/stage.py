@@ -6,6 +6,8 @@ Files in ``out_dir`` (written beside, then renamed into place):
 - ``person<id>_poses.npz``: AMASS-style SMPL motion per person (:mod:`.amass`), when SMPL motion is given;
 - ``person<id>_smpl24.trc``: the body model's SMPL24 joints per person (:mod:`.trc`), when SMPL motion is given;
 - ``person<id>_coco17.trc``: the triangulated COCO17 joints per person, when 3D joints are given;
+- ``<bout>_<camset>_physics.usd``, ``person<id>_physics_poses.npz``, ``person<id>_physics_smpl24.trc``: the same
+  for the physics stage's motion (its humanoids' joint angles in the SMPL layout), when physics ran;
 - ``export.json``: what was written, from which SMPL source, with which settings.
 """
 
@@ -113,16 +115,19 @@ def smpl24_joints(body: BodyModelData, motion: SmplMotion) -> np.ndarray:
 def export_bout(out_dir: str | os.PathLike[str], *, bout: str, camset: str, fps_hz: float,
                 joints: Sequence[JointTrack], motions: Sequence[SmplMotion] | None, smpl_source: str,
                 body: BodyModelData, rig: Rig | None, settings: ExportSettings,
-                metadata: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                metadata: Mapping[str, Any] | None = None,
+                physics_motions: Sequence[SmplMotion] | None = None) -> dict[str, Any]:
     """Write the per-bout exports (see the module docstring) into ``out_dir``; returns the ``export.json`` dict.
 
     ``joints``: per-person COCO17 tracks (the triangulation); ``motions``: per-person SMPL motion or None;
-    ``smpl_source``: what the motion is (``"fit"``, ``"ground_truth"``), recorded in every file.
+    ``smpl_source``: what the motion is (``"fit"``, ``"ground_truth"``), recorded in every file;
+    ``physics_motions``: the physics stage's motion in the SMPL layout (:func:`~.motion.smpl_motions_from_physics`).
     """
     if not joints and not motions:
         raise StageError("nothing to export: no 3D joints and no SMPL motion", bout=bout)
     files: dict[str, list[str]] = {"usd": [], "amass": [], "trc": []}
     info = {"bout": bout, "camset": camset, "fps": fps_hz, "smpl_source": smpl_source if motions else None,
+            "physics": bool(physics_motions),
             "body_model": body.name if motions else None, "ringcap_version": ringcap.__version__,
             **dict(metadata or {})}
     with atomic_directory(out_dir) as tmp:
@@ -131,17 +136,18 @@ def export_bout(out_dir: str | os.PathLike[str], *, bout: str, camset: str, fps_
             name = f"person{track.person_id}_coco17.trc"
             write_trc(tmp / name, track.points, track.frame, track.joint_names, **trc)
             files["trc"].append(name)
-        if motions:
-            usd_name = f"{bout}_{camset}.{settings.usd_format}"
-            write_bout_usd(tmp / usd_name, motions, body, rig, fps_hz=fps_hz, metadata=info)
+        gender = settings.amass_gender or body.gender
+        for these, source, suffix in ((motions, smpl_source, ""), (physics_motions, "physics", "_physics")):
+            if not these:
+                continue
+            usd_name = f"{bout}_{camset}{suffix}.{settings.usd_format}"
+            write_bout_usd(tmp / usd_name, these, body, rig, fps_hz=fps_hz, metadata={**info, "smpl_source": source})
             files["usd"].append(usd_name)
-            gender = settings.amass_gender or body.gender
-            for motion in motions:
-                name = f"person{motion.person_id}_poses.npz"
-                write_amass_npz(tmp / name, motion, fps_hz=fps_hz, gender=gender, body_model=body.name,
-                                source=smpl_source)
+            for motion in these:
+                name = f"person{motion.person_id}{suffix}_poses.npz"
+                write_amass_npz(tmp / name, motion, fps_hz=fps_hz, gender=gender, body_model=body.name, source=source)
                 files["amass"].append(name)
-                name = f"person{motion.person_id}_smpl24.trc"
+                name = f"person{motion.person_id}{suffix}_smpl24.trc"
                 write_trc(tmp / name, smpl24_joints(body, motion), motion.frame, SMPL24, **trc)
                 files["trc"].append(name)
         summary = {**info, "settings": asdict(settings), "files": files,
