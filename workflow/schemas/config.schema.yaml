@@ -939,11 +939,11 @@ properties:
           timestep_s:
             description: Simulation step (rounded so that a whole number of steps makes one mocap frame), s.
             type: number
-            default: 0.006666666666666667
+            default: 0.0033333333333333335
           contact_timeconst_s:
             description: Contact stiffness as MuJoCo's solref time constant (>= 2 steps), s.
             type: number
-            default: 0.0134
+            default: 0.006666666666666667
           contact_dmax:
             description: Contact impedance reached at depth (MuJoCo solimp[1], in (0, 1)); closer to 1 is harder, dimensionless.
             type: number

@@ -28,8 +28,10 @@ class HumanoidSettings:
     friction: float = 1.0
     residual_force_max_frac: float = 0.5  # bound of each root residual force component, fraction of body weight
     residual_torque_max_nm: float = 250.0
-    timestep_s: float = 1.0 / 150.0
-    contact_timeconst_s: float = 0.0134  # >= 2 steps; stiffer lets feet sink less on impact
+    # 300 Hz with the stiffest stable contact (2 steps): landings no longer sink the feet (floor penetration 0 on
+    # the demo bouts and an 8 s bout, from up to 9 mm at 150 Hz), better tracking, at ~0.7x the speed.
+    timestep_s: float = 1.0 / 300.0
+    contact_timeconst_s: float = 2.0 / 300.0  # >= 2 steps; stiffer lets feet sink less on impact
     contact_dmax: float = 0.99  # contact impedance at depth (MuJoCo solimp[1]); closer to 1 is harder
 
     def validate(self) -> None:
