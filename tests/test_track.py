@@ -68,12 +68,17 @@ def test_a_hidden_person_is_carried_on_its_prediction_and_a_lost_one_is_not():
         if i == 5:
             id1 = out.ids[1]
         if i > 5 and not seen[i]:
+            # Where the prediction has closed up on the visible person's box (IoU > DUPLICATE_IOU) it would repeat
+            # his: not reported.
+            if len(out.carried_ids) == 0:
+                assert box_iou(b[:1], b[1:])[0, 0] > 0.5, f"frame {i}: carried box dropped"
+                continue
             hidden_frames += 1
             assert list(out.carried_ids) == [id1], f"frame {i}: the hidden person's id is not carried"
             carried_iou.append(box_iou(out.carried_boxes, b[1:])[0, 0])
         elif i > 5:
             assert len(out.carried_ids) == 0
-    assert hidden_frames >= 5 and min(carried_iou) > 0.5  # the prediction follows the hidden person
+    assert hidden_frames >= 3 and min(carried_iou) > 0.5  # the prediction follows the hidden person
     # A person who leaves the view (no detection covers his prediction) is lost, not carried.
     tracker = Tracker(TrackerSettings(), max_tracks=2)
     for i in range(10):

@@ -2,6 +2,10 @@
 
 ``python -m ringcap.models.train_detector --bouts 'DIR/*' --out src/ringcap/models/assets/ringcap_detector.onnx``
 
+The shipped model: 12 bouts made by ``ringcap synth --out DIR/sN --bout-id sN --seed N --seconds 4 --fps 10
+--cameras 4`` for N = 3000..3011 (none of them a demo bout), then ``--every 1 --epochs 10 --input-hw 384 512``;
+its ``.train.json`` records the bouts' settings, the data and the training.
+
 CenterNet-style targets at stride 8: a Gaussian objectness peak at each box centre (focal loss), and in the 3x3
 cells around it the YOLOX regression (centre offset from the cell in cells, log width and height in cells, L1).
 Augmentation: horizontal flip, scale 0.75-1.3 with shift (pad 114), brightness/contrast. The export wraps the net
@@ -27,13 +31,13 @@ from ringcap.models.data import DetectorSamples, detector_samples
 from ringcap.models.nets import TinyDetector, YoloxContract, export_onnx
 
 log = logging.getLogger("ringcap.models.train_detector")
-INPUT_HW = (256, 320)
+INPUT_HW = (256, 320)  # default network input (h, w) px; --input-hw overrides
 STRIDE = 8
 
 
 def augment(samples: DetectorSamples, idx: np.ndarray, rng: np.random.Generator
             ) -> tuple[np.ndarray, list[np.ndarray]]:
-    H, W = INPUT_HW
+    H, W = samples.images.shape[1:3]
     images = np.empty((len(idx), H, W, 3), np.uint8)
     boxes = []
     for n, i in enumerate(idx):
@@ -54,9 +58,9 @@ def augment(samples: DetectorSamples, idx: np.ndarray, rng: np.random.Generator
     return images, boxes
 
 
-def targets(boxes: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def targets(boxes: list[np.ndarray], input_hw: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Boxes per image -> heat (B, 1, h, w), regression (B, 4, h, w), regression weight (B, 1, h, w)."""
-    h, w = INPUT_HW[0] // STRIDE, INPUT_HW[1] // STRIDE
+    h, w = input_hw[0] // STRIDE, input_hw[1] // STRIDE
     B = len(boxes)
     heat = np.zeros((B, 1, h, w), np.float32)
     reg = np.zeros((B, 4, h, w), np.float32)
@@ -105,7 +109,7 @@ def train(samples: DetectorSamples, epochs: int, batch: int, lr: float, seed: in
         total = 0.0
         for step in range(steps_per_epoch):
             images, boxes = augment(samples, order[step * batch:(step + 1) * batch], rng)
-            heat, reg, wt = (torch.from_numpy(a) for a in targets(boxes))
+            heat, reg, wt = (torch.from_numpy(a) for a in targets(boxes, samples.images.shape[1:3]))
             out = net(torch.from_numpy(images).permute(0, 3, 1, 2).float())
             l_reg = (F.l1_loss(out[:, :4], reg, reduction="none") * wt).sum() / wt.sum().clamp(min=1.0)
             loss = focal_loss(out[:, 4:5], heat) + l_reg
@@ -119,6 +123,16 @@ def train(samples: DetectorSamples, epochs: int, batch: int, lr: float, seed: in
     return net.eval()
 
 
+def bout_settings(bouts: list[Path]) -> dict[str, dict]:
+    """What each synthetic training bout was made with (its ``bout.json``: seed, fps, frames, cameras)."""
+    out = {}
+    for bout in bouts:
+        meta = json.loads((bout / "bout.json").read_text(encoding="utf-8"))
+        out[bout.name] = {"seed": meta.get("seed"), "fps": meta.get("fps"), "frames": meta.get("frames"),
+                          "cameras": len(meta.get("cameras", []))}
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bouts", required=True, help="glob of synthetic bout directories")
@@ -130,22 +144,28 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--init", type=Path, help="start from these weights (a .pt state dict a run saved)")
+    parser.add_argument("--input-hw", type=int, nargs=2, default=INPUT_HW, metavar=("H", "W"),
+                        help="network input, px (multiples of 32)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
     torch.set_num_threads(args.threads)
     cv2.setNumThreads(1)
     bouts = sorted(Path(p) for p in glob.glob(args.bouts))
-    samples = detector_samples(bouts, INPUT_HW, args.every)
+    input_hw = tuple(args.input_hw)
+    if input_hw[0] % 32 or input_hw[1] % 32:
+        parser.error(f"--input-hw must be multiples of 32, got {input_hw}")
+    samples = detector_samples(bouts, input_hw, args.every)
     log.info("%d images from %d bouts", len(samples.images), len(bouts))
     start = time.time()
     net = train(samples, args.epochs, args.batch, args.lr, args.seed, args.init)
     torch.save(net.state_dict(), args.out.with_suffix(".pt"))
     seconds = time.time() - start
-    export_onnx(YoloxContract(net), torch.zeros(1, 3, *INPUT_HW), args.out, "output", dynamic_batch=False)
-    info = {"bouts": [b.name for b in bouts], "images": len(samples.images), "epochs": args.epochs,
+    export_onnx(YoloxContract(net), torch.zeros(1, 3, *input_hw), args.out, "output", dynamic_batch=False)
+    info = {"bouts": [b.name for b in bouts], "bout_settings": bout_settings(bouts), "images": len(samples.images),
+            "epochs": args.epochs,
             "batch": args.batch, "lr": args.lr, "seed": args.seed, "init": str(args.init) if args.init else None,
             "train_seconds": round(seconds),
-            "input_hw": list(INPUT_HW), "strides": [STRIDE], "torch": torch.__version__}
+            "input_hw": list(input_hw), "strides": [STRIDE], "torch": torch.__version__}
     args.out.with_suffix(".train.json").write_text(json.dumps(info, indent=1))
     log.info("wrote %s (%.0f s training)", args.out, seconds)
 

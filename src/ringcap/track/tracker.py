@@ -34,6 +34,7 @@ from ringcap.track.appearance import bhattacharyya, box_histograms, without_shar
 from ringcap.track.kalman import BoxKalman
 
 INFEASIBLE = 1e6
+DUPLICATE_IOU = 0.7  # boxes overlapping this much show the same person
 
 
 @dataclass(frozen=True)
@@ -207,7 +208,11 @@ class Tracker:
         for t in self.active:
             if t.track_id >= 0 and t.last_frame == frame_index:
                 ids[self._index_of(t, boxes)] = t.track_id
-        carried = [t for t in carried if t in self.active]
+        # A carried box that all but repeats a detected person's box says nothing about where the hidden one is
+        # (his prediction has collapsed onto the one in front): the track lives on, but reports no box.
+        seen = [t.last_box for t in self.active if t.track_id >= 0 and t.last_frame == frame_index]  # type: ignore
+        carried = [t for t in carried if t in self.active and not (
+            seen and float(box_iou(t.last_box[None], np.stack(seen)).max()) > DUPLICATE_IOU)]  # type: ignore
         return TrackedFrame(ids, np.array([t.track_id for t in carried], np.int64),
                             np.array([t.last_box for t in carried], np.float64).reshape(-1, 4),  # type: ignore
                             hists)
@@ -237,7 +242,7 @@ class Tracker:
 
     def _overlaps_confirmed(self, box: np.ndarray) -> bool:
         live = [t.last_box for t in self.active if t.track_id >= 0 and t.last_frame == self._frame]  # type: ignore
-        return bool(live) and float(box_iou(box[None], np.stack(live)).max()) > 0.7
+        return bool(live) and float(box_iou(box[None], np.stack(live)).max()) > DUPLICATE_IOU
 
     def _id_free(self) -> bool:
         return self.max_tracks == 0 or self.next_id < self.max_tracks
