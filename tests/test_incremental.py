@@ -64,3 +64,18 @@ def test_adding_a_bout_runs_only_that_bout(finished_run, tiny_synthetic_bout):
                                      "triangulate": 2, "fit": 2, "qa": 2, "export": 2, "all": 1}
     outputs = " ".join(re.findall(r"^\s+output: (.*)$", out, re.M))
     assert "b3" in outputs and "b1" not in outputs and "b2" not in outputs
+
+
+def test_model_hash_follows_the_file_content_and_finds_shipped_models(tmp_path):
+    import os
+
+    from ringcap.provenance import model_hash
+
+    model = tmp_path / "detector.onnx"
+    model.write_bytes(b"weights v1")
+    first = model_hash(str(model))
+    model.write_bytes(b"weights v2")
+    os.utime(model, ns=(1, 1))  # a new mtime as well: the hash is cached per (path, size, mtime)
+    assert model_hash(str(model)) != first
+    assert len(model_hash("ringcap_detector.onnx")) == 16  # a shipped asset by name
+    assert model_hash("no_such_model.onnx") == "missing:no_such_model.onnx"

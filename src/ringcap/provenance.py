@@ -8,10 +8,12 @@ stage (and, through its outputs, what depends on it) and nothing else.
 from __future__ import annotations
 
 import hashlib
+import functools
 from pathlib import Path
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
-SOURCE_SUFFIXES = (".py", ".js")  # code; shipped model files are data and are versioned by their own names
+SOURCE_SUFFIXES = (".py", ".js")  # code; model files are data: :func:`model_hash` versions them by content
+SHIPPED_MODELS = PACKAGE_ROOT / "models" / "assets"
 
 
 def code_hash(*modules: str) -> str:
@@ -26,4 +28,27 @@ def code_hash(*modules: str) -> str:
         for f in files:
             digest.update(f.relative_to(PACKAGE_ROOT).as_posix().encode())
             digest.update(f.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def model_hash(path_or_name: str) -> str:
+    """Content hash of a model file named in the settings (a path, or the name of a shipped asset, as
+    :func:`ringcap.detect.runtime.resolve_model_path` finds it), so that replacing the file re-runs what used it;
+    ``"missing:<name>"`` when there is no such file (the job that opens it reports that)."""
+    path = Path(path_or_name)
+    if not path.is_file():
+        path = SHIPPED_MODELS / path_or_name
+    if not path.is_file():
+        return f"missing:{path_or_name}"
+    stat = path.stat()
+    return _file_hash(str(path.resolve()), stat.st_size, stat.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=32)
+def _file_hash(path: str, size: int, mtime_ns: int) -> str:
+    """sha256 of a file's bytes (first 16 hex digits), read once per (path, size, mtime) per process."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
     return digest.hexdigest()[:16]

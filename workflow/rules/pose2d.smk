@@ -3,7 +3,14 @@
 # for QA. On a GPU cluster give pose2d (and track) a GPU in the profile, e.g. `set-resources: {pose2d: {gpu: 1}}`
 # (slurm plugin: `gres: "gpu:1"`); onnxruntime takes CUDA first when present (settings `providers`).
 
+from ringcap.detect import DetectorSettings
+from ringcap.pose2d import PoseSettings
+from ringcap.provenance import model_hash
+
 VIDEO_BOUTS = _alternatives(bouts_with_source("video"))
+# Content hashes of the configured ONNX models (a param): replacing a model file re-runs what it made.
+DETECTOR_MODEL = config.get("tracking", {}).get("detector", {}).get("model", DetectorSettings.model)
+POSE_MODEL = config.get("pose2d", {}).get("model", PoseSettings.model)
 
 
 rule track:
@@ -20,6 +27,7 @@ rule track:
         n_boxers=lambda wc: BOUTS[wc.bout].n_boxers,
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
         code=code_hash("track", "detect", "eval", "io"),
+        model=lambda wc: model_hash(DETECTOR_MODEL),
     log:
         "logs/track/{bout}/{camera}.log",
     benchmark:
@@ -47,6 +55,7 @@ rule pose2d:
         settings=config.get("pose2d", {}),
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
         code=code_hash("pose2d", "detect.runtime", "track.frames", "track.table", "eval", "io"),
+        model=lambda wc: model_hash(POSE_MODEL),
     log:
         "logs/pose2d/{bout}/{camera}.log",
     benchmark:

@@ -2,8 +2,8 @@
 
 ``python -m ringcap.models.train_detector --bouts 'DIR/*' --out src/ringcap/models/assets/ringcap_detector.onnx``
 
-The shipped model: 12 bouts made by ``ringcap synth --out DIR/sN --bout-id sN --seed N --seconds 4 --fps 10
---cameras 4`` for N = 3000..3011 (none of them a demo bout), then ``--every 1 --epochs 10 --input-hw 384 512``;
+The shipped model: 24 bouts made by ``ringcap synth --out DIR/sN --bout-id sN --seed N --seconds 4 --fps 10
+--cameras 4`` for N = 3000..3023 (none of them a demo bout), then ``--every 1 --epochs 10 --input-hw 384 512``;
 its ``.train.json`` records the bouts' settings, the data and the training.
 
 CenterNet-style targets at stride 8: a Gaussian objectness peak at each box centre (focal loss), and in the 3x3
