@@ -7,17 +7,20 @@ stage (and, through its outputs, what depends on it) and nothing else.
 
 from __future__ import annotations
 
-import hashlib
 import functools
+import hashlib
 from pathlib import Path
+
+from ringcap.errors import ConfigError
+from ringcap.models import resolve_model_path
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
 SOURCE_SUFFIXES = (".py", ".js")  # code; model files are data: :func:`model_hash` versions them by content
-SHIPPED_MODELS = PACKAGE_ROOT / "models" / "assets"
 
 
 def code_hash(*modules: str) -> str:
-    """Hash of the sources (Python, and JavaScript the QA pages inline) of the named ringcap modules or packages (``"triangulate"``, ``"cameras"``)."""
+    """Hash of the sources (Python, and JavaScript the QA pages inline) of the named ringcap modules or packages
+    (``"triangulate"``, ``"cameras"``)."""
     digest = hashlib.sha256()
     for name in sorted(modules):
         path = PACKAGE_ROOT / name.replace(".", "/")
@@ -32,13 +35,12 @@ def code_hash(*modules: str) -> str:
 
 
 def model_hash(path_or_name: str) -> str:
-    """Content hash of a model file named in the settings (a path, or the name of a shipped asset, as
-    :func:`ringcap.detect.runtime.resolve_model_path` finds it), so that replacing the file re-runs what used it;
+    """Content hash of a model file named in the settings (a path, or the name of a shipped asset:
+    :func:`ringcap.models.resolve_model_path`), so that replacing the file re-runs what used it;
     ``"missing:<name>"`` when there is no such file (the job that opens it reports that)."""
-    path = Path(path_or_name)
-    if not path.is_file():
-        path = SHIPPED_MODELS / path_or_name
-    if not path.is_file():
+    try:
+        path = resolve_model_path(path_or_name)
+    except ConfigError:
         return f"missing:{path_or_name}"
     stat = path.stat()
     return _file_hash(str(path.resolve()), stat.st_size, stat.st_mtime_ns)

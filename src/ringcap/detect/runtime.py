@@ -3,25 +3,12 @@
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from typing import Sequence
 
 import onnxruntime as ort
 
-from ringcap.errors import ConfigError, StageError
-
-ASSETS = Path(__file__).resolve().parents[1] / "models" / "assets"
-
-
-def resolve_model_path(path: str) -> Path:
-    """A model path from the settings: absolute, relative to the working directory, or a shipped asset name."""
-    candidate = Path(path)
-    if candidate.is_file():
-        return candidate
-    shipped = ASSETS / path
-    if shipped.is_file():
-        return shipped
-    raise ConfigError(f"ONNX model {path!r} not found (neither a file nor a shipped asset in {ASSETS})")
+from ringcap.errors import StageError
+from ringcap.models import resolve_model_path
 
 
 def open_session(path: str | os.PathLike[str], providers: Sequence[str] = ("CUDAExecutionProvider",

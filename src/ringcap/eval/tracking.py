@@ -93,6 +93,17 @@ def box_iou(a_xyxy: np.ndarray, b_xyxy: np.ndarray) -> np.ndarray:
     return mm.distances.boxiou(a[:, None, :], b[None, :, :])
 
 
+def box_coverage(a_xyxy: np.ndarray, b_xyxy: np.ndarray) -> np.ndarray:
+    """Pairwise intersection over the first box's area, ``(n, 4) px, (m, 4) px -> (n, m)`` in [0, 1]: how much of
+    each ``a`` box lies inside each ``b`` box (IoU's asymmetric sibling, for occlusion)."""
+    a = np.asarray(a_xyxy, dtype=np.float64).reshape(-1, 4)
+    b = np.asarray(b_xyxy, dtype=np.float64).reshape(-1, 4)
+    width = np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0])
+    height = np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1])
+    area = np.maximum((a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1]), 1e-9)
+    return np.clip(width, 0.0, None) * np.clip(height, 0.0, None) / area[:, None]
+
+
 def tracking_metrics(gt_frames: np.ndarray, gt_ids: np.ndarray, gt_boxes: np.ndarray,
                      pred_frames: np.ndarray, pred_ids: np.ndarray, pred_boxes: np.ndarray,
                      iou_threshold: float = 0.5, *, fps: float, num_frames: int | None = None) -> dict[str, float]:

@@ -53,8 +53,8 @@ def bhattacharyya(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def without_shared(hists: np.ndarray, identities: np.ndarray) -> np.ndarray:
     """(M, D) histograms minus the part every one of the (K, D) identity histograms holds (their elementwise
-    minimum), renormalised -> (M, D). With K < 2 nothing is shared and ``hists`` come back unchanged; a row with less than
-    ``MIN_DISTINCT_MASS`` left (a box showing no trunks or gloves) is kept whole, since its remainder is noise.
+    minimum), renormalised -> (M, D). With K < 2 nothing is shared and ``hists`` come back unchanged; a row with
+    less than ``MIN_DISTINCT_MASS`` left (a box showing no trunks or gloves) is kept whole: its remainder is noise.
 
     Every boxer shows skin and floor; only trunks and gloves tell them apart. Comparing what is left after the
     shared part makes the distance between the persons' own memories near 1 instead of ~0.6.

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ringcap.errors import ConfigError
+from ringcap.eval.tracking import box_coverage
 from ringcap.track.appearance import bhattacharyya, without_shared
 
 MAX_IDS = 4  # 4! = 24 permutation states; more ids are left as the online tracker gave them
@@ -60,24 +61,22 @@ def _memories(label: np.ndarray, frame: np.ndarray, hist: np.ndarray, weight: np
     return mem / mem.sum(axis=1, keepdims=True)
 
 
-def _exclusive_fraction(frame: np.ndarray, box: np.ndarray) -> np.ndarray:
-    """(R,) frames, (R, 4) boxes -> (R,) fraction of each box outside the most-overlapping other box of its frame."""
-    out = np.ones(len(frame))
+def _rows_by_frame(frame: np.ndarray) -> list[np.ndarray]:
+    """(R,) frames -> per distinct frame, in frame order, the indices of its rows."""
     order = np.argsort(frame, kind="stable")
-    starts = np.flatnonzero(np.r_[True, np.diff(frame[order]) != 0])
-    for a, b in zip(starts, np.r_[starts[1:], len(order)]):
-        rows = order[a:b]
-        if len(rows) < 2:
-            continue
-        bx = box[rows]
-        x0 = np.maximum(bx[:, None, 0], bx[None, :, 0])
-        y0 = np.maximum(bx[:, None, 1], bx[None, :, 1])
-        x1 = np.minimum(bx[:, None, 2], bx[None, :, 2])
-        y1 = np.minimum(bx[:, None, 3], bx[None, :, 3])
-        inter = np.clip(x1 - x0, 0, None) * np.clip(y1 - y0, 0, None)
-        np.fill_diagonal(inter, 0.0)
-        area = np.maximum((bx[:, 2] - bx[:, 0]) * (bx[:, 3] - bx[:, 1]), 1e-9)
-        out[rows] = 1.0 - inter.max(axis=1) / area
+    starts = np.unique(frame[order], return_index=True)[1]
+    return np.split(order, starts[1:])
+
+
+def _exclusive_fraction(groups: list[np.ndarray], box: np.ndarray) -> np.ndarray:
+    """Rows grouped by frame, (R, 4) boxes -> (R,) fraction of each box outside the most-covering other box of its
+    frame."""
+    out = np.ones(len(box))
+    for rows in groups:
+        if len(rows) > 1:
+            inside = box_coverage(box[rows], box[rows])
+            np.fill_diagonal(inside, 0.0)
+            out[rows] = 1.0 - inside.max(axis=1)
     return out
 
 
@@ -97,12 +96,20 @@ def smooth_identities(frame: np.ndarray, track_id: np.ndarray, box: np.ndarray, 
     tracker_label = np.searchsorted(ids, track_id)
     perms = np.array(list(itertools.permutations(range(k))))  # (S, K): tracker label -> identity
     n_states = len(perms)
-    frames = np.unique(frame)
-    row_of = {int(f): np.flatnonzero(frame == f) for f in frames}
-    weight = np.clip(_exclusive_fraction(frame, box), 0.0, 1.0) ** 2
+    row_of = _rows_by_frame(frame)
+    n_frames = len(row_of)
+    frame_index = np.unique(frame, return_inverse=True)[1].reshape(-1)  # (R,) each row's frame, 0..F-1
+    weight = np.clip(_exclusive_fraction(row_of, box), 0.0, 1.0) ** 2
     has_hist = np.isfinite(hist).all(axis=1)
     centre = 0.5 * (box[:, :2] + box[:, 2:])
     height = np.maximum(box[:, 3] - box[:, 1], 1.0)
+
+    # Transition costs between consecutive frames (F-1, S, S): they do not depend on the memories.
+    trans = np.full((max(n_frames - 1, 0), n_states, n_states), settings.switch_cost)
+    trans[:, np.arange(n_states), np.arange(n_states)] = 0.0
+    for t in range(1, n_frames):
+        trans[t - 1] += settings.motion_weight * _motion_cost(row_of[t - 1], row_of[t], tracker_label, perms, centre,
+                                                              height)
 
     label = tracker_label.copy()
     for round_index in range(settings.rounds):
@@ -110,30 +117,22 @@ def smooth_identities(frame: np.ndarray, track_id: np.ndarray, box: np.ndarray, 
         own = without_shared(np.where(has_hist[:, None], hist, 1.0 / hist.shape[1]), mem)
         dist = bhattacharyya(own, without_shared(mem, mem))  # (R, K): row vs identity
         dist[~has_hist] = 0.0
-        # Unary cost of each state per frame; pairwise motion cost between consecutive frames with rows.
-        unary = np.zeros((len(frames), n_states))
-        for t, f in enumerate(frames):
-            rows = row_of[int(f)]
-            identity = perms[:, tracker_label[rows]]  # (S, rows)
-            unary[t] = (weight[rows] * dist[rows[None, :], identity]).sum(axis=1)
-        back = np.zeros((len(frames), n_states), np.int64)
+        # Unary cost of each state per frame (rows' weighted distances to the identity the state gives them),
+        # then Viterbi over the frames.
+        row_cost = weight[:, None] * np.take_along_axis(dist, perms[:, tracker_label].T, axis=1)  # (R, S)
+        unary = np.zeros((n_frames, n_states))
+        np.add.at(unary, frame_index, row_cost)
+        back = np.zeros((n_frames, n_states), np.int64)
         total = unary[0].copy()
-        for t in range(1, len(frames)):
-            trans = np.full((n_states, n_states), settings.switch_cost)
-            np.fill_diagonal(trans, 0.0)
-            trans += settings.motion_weight * _motion_cost(row_of[int(frames[t - 1])], row_of[int(frames[t])],
-                                                           tracker_label, perms, centre, height)
-            cand = total[:, None] + trans  # (from, to)
+        for t in range(1, n_frames):
+            cand = total[:, None] + trans[t - 1]  # (from, to)
             back[t] = np.argmin(cand, axis=0)
             total = cand[back[t], np.arange(n_states)] + unary[t]
-        state = np.zeros(len(frames), np.int64)
+        state = np.zeros(n_frames, np.int64)
         state[-1] = int(np.argmin(total))
-        for t in range(len(frames) - 1, 0, -1):
+        for t in range(n_frames - 1, 0, -1):
             state[t - 1] = back[t, state[t]]
-        new_label = np.empty_like(label)
-        for t, f in enumerate(frames):
-            rows = row_of[int(f)]
-            new_label[rows] = perms[state[t], tracker_label[rows]]
+        new_label = perms[state[frame_index], tracker_label]
         if np.array_equal(new_label, label) and round_index > 0:
             break
         label = new_label

@@ -7,8 +7,9 @@ the tracker keeps XMem's idea -- an appearance memory that outlives occlusions -
 * motion: a constant-velocity Kalman filter per track on (cx, cy, w, h) predicts where each box goes; IoU with the
   prediction is the short-term cue (good while persons are apart, ambiguous when boxes overlap in a clinch);
 * appearance: a hue histogram of each box's saturated pixels (trunks, gloves), with pixels shared with other boxes
-  left out, compared after removing the part every known boxer shares (skin, floor); each track keeps a short-term memory (running mean) and a long-term one (updated only from clean,
-  non-overlapping views, so a clinch never writes the other boxer's colours into it);
+  left out, compared after removing the part every known boxer shares (skin, floor); each track keeps a
+  short-term memory (running mean) and a long-term one (updated only from clean, non-overlapping views, so a
+  clinch never writes the other boxer's colours into it);
 * assignment: Hungarian matching (scipy) on ``iou_weight * (1 - IoU) + appearance_weight * distance``, gated by
   IoU and appearance; where boxes overlap the appearance term carries the decision;
 * occlusion: a confirmed track that finds no detection while its predicted box lies mostly inside another
@@ -29,7 +30,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ringcap.errors import ConfigError
-from ringcap.eval.tracking import box_iou
+from ringcap.eval.tracking import box_coverage, box_iou
 from ringcap.track.appearance import bhattacharyya, box_histograms, without_shared
 from ringcap.track.kalman import BoxKalman
 
@@ -120,7 +121,8 @@ class Tracker:
         short = np.stack([t.short_memory for t in tracks])
         ref = self._identities()
         own = without_shared(hists, ref)
-        app = np.minimum(bhattacharyya(without_shared(mem, ref), own), bhattacharyya(without_shared(short, ref), own))
+        app = np.minimum(bhattacharyya(without_shared(mem, ref), own),
+                         bhattacharyya(without_shared(short, ref), own))
         cost = self.s.iou_weight * (1 - iou) + self.s.appearance_weight * app
         cost[(iou < self.s.min_iou) | (app > self.s.max_appearance_distance)] = INFEASIBLE
         return cost
@@ -210,22 +212,14 @@ class Tracker:
                 ids[self._index_of(t, boxes)] = t.track_id
         # A carried box that all but repeats a detected person's box says nothing about where the hidden one is
         # (his prediction has collapsed onto the one in front): the track lives on, but reports no box.
-        seen = [t.last_box for t in self.active if t.track_id >= 0 and t.last_frame == frame_index]  # type: ignore
-        carried = [t for t in carried if t in self.active and not (
-            seen and float(box_iou(t.last_box[None], np.stack(seen)).max()) > DUPLICATE_IOU)]  # type: ignore
+        carried = [t for t in carried if t in self.active and not self._overlaps_confirmed(t.last_box)]  # type: ignore
         return TrackedFrame(ids, np.array([t.track_id for t in carried], np.int64),
                             np.array([t.last_box for t in carried], np.float64).reshape(-1, 4),  # type: ignore
                             hists)
 
     def _hidden(self, predicted: np.ndarray, boxes: np.ndarray) -> bool:
         """Whether ``hidden_ioa`` of the (4,) predicted box lies inside one of this frame's (M, 4) detections."""
-        if len(boxes) == 0:
-            return False
-        x0, y0 = np.maximum(predicted[:2], boxes[:, :2]).T
-        x1, y1 = np.minimum(predicted[2:], boxes[:, 2:]).T
-        inter = np.clip(x1 - x0, 0, None) * np.clip(y1 - y0, 0, None)
-        area = max((predicted[2] - predicted[0]) * (predicted[3] - predicted[1]), 1e-9)
-        return bool(inter.max() / area >= self.s.hidden_ioa)
+        return len(boxes) > 0 and float(box_coverage(predicted, boxes).max()) >= self.s.hidden_ioa
 
     def _apply(self, t: _Track, frame_index: int, box: np.ndarray, hist: np.ndarray, clean: bool) -> None:
         t.coasted = 0
@@ -241,6 +235,7 @@ class Tracker:
         return int(np.argmin(np.abs(boxes - t.last_box).sum(axis=1)))  # type: ignore[attr-defined]
 
     def _overlaps_confirmed(self, box: np.ndarray) -> bool:
+        """Whether the (4,) box repeats (IoU > DUPLICATE_IOU) the box of a confirmed track detected this frame."""
         live = [t.last_box for t in self.active if t.track_id >= 0 and t.last_frame == self._frame]  # type: ignore
         return bool(live) and float(box_iou(box[None], np.stack(live)).max()) > DUPLICATE_IOU
 
