@@ -3,8 +3,8 @@
 SMPL parameters come from a ``smpl_fit`` table (column ``person_id``) or a synthetic bout's ``gt_smpl`` table
 (column ``person``); both carry ``global_orient`` (3), ``body_pose`` (69), ``transl`` (3) and ``betas`` (B) per
 row. The physics stage's motion comes back to the same layout from its humanoids' ``qpos``
-(:func:`smpl_motions_from_physics`). ringcap's world is metres, Z up; the frame change from the body's canonical Y-up frame sits in
-``global_orient`` (as in AMASS).
+(:func:`smpl_motions_from_physics`). ringcap's world is metres, Z up; the frame change from the body's canonical
+Y-up frame sits in ``global_orient`` (as in AMASS).
 """
 
 from __future__ import annotations
@@ -13,17 +13,16 @@ from dataclasses import dataclass
 
 import numpy as np
 import pyarrow as pa
-from scipy.spatial.transform import Rotation
 
 from ringcap.body import BodyModelData, forward_numpy, rest_joints
 from ringcap.errors import StageError
 from ringcap.io.ground_truth import fixed_list_to_numpy
 from ringcap.joints import COCO17
-from ringcap.physics.humanoid import EULER_ORDER
-from ringcap.physics.reference import ROOT_Q
+from ringcap.physics.reference import N_HINGES, ROOT_Q, smpl_from_qpos
 
 BETAS_TOLERANCE = 1e-4  # a person's betas may differ by this much between frames (float32 storage noise)
 PHYSICS_JOINT_TOLERANCE_M = 1e-3  # simulated vs re-posed joints of a physics result (exact up to rounding)
+FORWARD_CHUNK_FRAMES = 512  # body-model frames per batch (bounds memory on long bouts)
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,20 +120,14 @@ def joint_tracks_from_joints3d(table: pa.Table, where: str = "joints3d table") -
     return tracks
 
 
-def smpl_from_qpos(qpos: np.ndarray, rest_pelvis: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Inverse of :func:`ringcap.physics.reference.person_qpos`: (T, 70) humanoid qpos (root position m,
-    quaternion w x y z, 63 hinge angles rad) and the (3,) m rest pelvis of that shape -> global_orient (T, 3) rad,
-    body_pose (T, 23, 3) rad (the welded hands at zero), transl (T, 3) m."""
-    qpos = np.asarray(qpos, np.float64)
-    t = len(qpos)
-    transl = qpos[:, :3] - rest_pelvis
-    global_orient = Rotation.from_quat(qpos[:, 3:ROOT_Q], scalar_first=True).as_rotvec() if t else np.zeros((0, 3))
-    body_pose = np.zeros((t, 23, 3))
-    for i, (joint, order) in enumerate(EULER_ORDER.items()):
-        if t:
-            body_pose[:, joint - 1] = Rotation.from_euler(order, qpos[:, ROOT_Q + 3 * i: ROOT_Q + 3 * i + 3]
-                                                          ).as_rotvec()
-    return global_orient, body_pose, transl
+def smpl24_joints(body: BodyModelData, motion: SmplMotion) -> np.ndarray:
+    """(T, 24, 3) m posed SMPL24 joints of ``motion`` from the body model (in chunks of frames: bounded memory)."""
+    parts = []
+    for start in range(0, motion.n_frames, FORWARD_CHUNK_FRAMES):
+        sl = slice(start, start + FORWARD_CHUNK_FRAMES)
+        parts.append(forward_numpy(body, motion.betas, motion.global_orient[sl], motion.body_pose[sl],
+                                   motion.transl[sl])[1])
+    return np.concatenate(parts) if parts else np.zeros((0, 24, 3))
 
 
 def smpl_motions_from_physics(table: pa.Table, fit_motions: list[SmplMotion], body: BodyModelData,
@@ -151,7 +144,7 @@ def smpl_motions_from_physics(table: pa.Table, fit_motions: list[SmplMotion], bo
         raise StageError(f"{where}: physics table lacks columns {missing}")
     person = table.column("person_id").to_numpy().astype(np.int64)
     frame = table.column("frame").to_numpy().astype(np.int64)
-    qpos = fixed_list_to_numpy(table.column("qpos"), (ROOT_Q + 3 * len(EULER_ORDER),))
+    qpos = fixed_list_to_numpy(table.column("qpos"), (ROOT_Q + N_HINGES,))
     motions = []
     for fit in sorted(fit_motions, key=lambda m: m.person_id):
         rows = np.flatnonzero(person == fit.person_id)
@@ -162,8 +155,7 @@ def smpl_motions_from_physics(table: pa.Table, fit_motions: list[SmplMotion], bo
         motion = SmplMotion(fit.person_id, frame[rows], fit.betas, go, bp, tr)
         if "smpl24_m" in table.column_names:
             simulated = fixed_list_to_numpy(table.column("smpl24_m"), (24, 3))[rows]
-            posed = forward_numpy(body, fit.betas, go, bp, tr)[1]
-            error = float(np.max(np.linalg.norm(posed - simulated, axis=-1)))
+            error = float(np.max(np.linalg.norm(smpl24_joints(body, motion) - simulated, axis=-1)))
             if error > PHYSICS_JOINT_TOLERANCE_M:
                 raise StageError(f"{where}: person {fit.person_id}'s simulated joints differ by up to "
                                  f"{error * 1000:.1f} mm from the body model posed with its joint angles: the "

@@ -19,21 +19,18 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-import numpy as np
-
 import ringcap
-from ringcap.body import BodyModelData, forward_numpy
+from ringcap.body import BodyModelData
 from ringcap.cameras import Rig
 from ringcap.errors import ConfigError, StageError
 from ringcap.export.amass import GENDERS, write_amass_npz
 from ringcap.export.atomic_dir import atomic_directory
-from ringcap.export.motion import JointTrack, SmplMotion
+from ringcap.export.motion import JointTrack, SmplMotion, smpl24_joints
 from ringcap.export.trc import UNIT_SCALE, UP_AXIS_ROTATION, write_trc
 from ringcap.export.usd import write_bout_usd
 from ringcap.joints import SMPL24
 
 SMPL_SOURCES = ("auto", "fit", "ground_truth", "none")
-FORWARD_CHUNK_FRAMES = 512  # body-model frames per batch (bounds memory on long bouts)
 
 
 @dataclass(frozen=True)
@@ -100,16 +97,6 @@ def choose_smpl_source(mode: str, has_fit_stage: bool, ground_truth_dir: str | N
     if mode == "ground_truth":
         raise ConfigError(f"config export.smpl_source is 'ground_truth' but bout {bout!r} has no ground truth")
     return SmplChoice(None, None)
-
-
-def smpl24_joints(body: BodyModelData, motion: SmplMotion) -> np.ndarray:
-    """(T, 24, 3) m posed SMPL24 joints of ``motion`` from the body model (in chunks of frames)."""
-    parts = []
-    for start in range(0, motion.n_frames, FORWARD_CHUNK_FRAMES):
-        sl = slice(start, start + FORWARD_CHUNK_FRAMES)
-        parts.append(forward_numpy(body, motion.betas, motion.global_orient[sl], motion.body_pose[sl],
-                                   motion.transl[sl])[1])
-    return np.concatenate(parts) if parts else np.zeros((0, 24, 3))
 
 
 def export_bout(out_dir: str | os.PathLike[str], *, bout: str, camset: str, fps_hz: float,

@@ -3,8 +3,9 @@
 ``SmplSequence`` holds K persons over T mocap frames. ``person_qpos`` maps one person's SMPL pose onto the humanoid's
 coordinates (free root + hinge triplets, see :mod:`ringcap.physics.humanoid`): the root position is the posed pelvis
 ``rest_joints[0] + transl``, the root quaternion is ``global_orient``, each joint's hinge angles are the intrinsic
-Euler angles of its SMPL local rotation (unwrapped over time). ``perturb`` makes a development "kinematic fit" out of
-ground truth: jitter plus an interpenetration and a floor sink, so the tracker has something to fix.
+Euler angles of its SMPL local rotation (unwrapped over time); ``smpl_from_qpos`` is the inverse. ``perturb`` makes
+a development "kinematic fit" out of ground truth: jitter plus an interpenetration and a floor sink, so the tracker
+has something to fix.
 """
 
 from __future__ import annotations
@@ -86,6 +87,19 @@ def person_qpos(seq: SmplSequence, k: int, body: PersonBody) -> np.ndarray:
         angles = Rotation.from_rotvec(seq.body_pose[k, :, j - 1]).as_euler(order)
         q[:, ROOT_Q + 3 * i: ROOT_Q + 3 * i + 3] = np.unwrap(angles, axis=0)
     return q
+
+
+def smpl_from_qpos(qpos: np.ndarray, rest_pelvis: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inverse of :func:`person_qpos`: (T, 70) humanoid qpos and the (3,) m rest pelvis of that shape ->
+    global_orient (T, 3) rad, body_pose (T, 23, 3) rad (the hands, welded to the wrists, at zero), transl (T, 3) m."""
+    qpos = np.asarray(qpos, np.float64).reshape(-1, ROOT_Q + N_HINGES)
+    body_pose = np.zeros((len(qpos), 23, 3))
+    if len(qpos) == 0:
+        return np.zeros((0, 3)), body_pose, np.zeros((0, 3))
+    for i, (j, order) in enumerate(EULER_ORDER.items()):
+        body_pose[:, j - 1] = Rotation.from_euler(order, qpos[:, ROOT_Q + 3 * i: ROOT_Q + 3 * i + 3]).as_rotvec()
+    global_orient = Rotation.from_quat(qpos[:, 3:ROOT_Q], scalar_first=True).as_rotvec()
+    return global_orient, body_pose, qpos[:, :3] - rest_pelvis
 
 
 def quat_sign_continuous(quat: np.ndarray) -> np.ndarray:
