@@ -254,6 +254,10 @@ def test_track_bout_a_few_frames(body, bout):
         assert key in metrics
     assert metrics["mpjpe_ref_mm"] < 60.0 and metrics["falls"] == 0
     assert metrics["kinematic_floor_penetration_max_mm"] > metrics["floor_penetration_max_mm"]
+    # the truth in the other person order (video bouts number persons by association): the same scores
+    swapped = physics_metrics(result, model, fit, np.stack(gt_joints)[::-1])
+    assert swapped["mpjpe_mm"] == pytest.approx(metrics["mpjpe_mm"]) and swapped["mpjpe_mm"] < 100.0
+    assert swapped["kinematic_mpjpe_mm"] == pytest.approx(metrics["kinematic_mpjpe_mm"])
 
 
 def test_sequence_from_table_orders_persons_and_frames(bout):

@@ -4,8 +4,10 @@ import json
 import os
 import time
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")  # small matrices: BLAS threads only contend with the tracker's
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# Snakemake exports OMP/OPENBLAS_NUM_THREADS = the rule's threads, which the tracker already spends on one Python
+# thread per person: BLAS threads on its small matrices would oversubscribe the cores (measured: 5x slower).
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"
 
 from ringcap.body import load_body_model  # noqa: E402
 from ringcap.io.atomic import write_text  # noqa: E402

@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import Literal, Sequence, overload
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from ringcap.eval._reduce import all_finite, as_mask, check_same_shape, mean_and_coverage
 
@@ -224,3 +225,19 @@ def accel_error_mm_s2(pred: np.ndarray, gt: np.ndarray, fps: float, mask: np.nda
     reference = gt_ok[2:] & gt_ok[1:-1] & gt_ok[:-2]
     result = mean_and_coverage(errors, reference & np.isfinite(errors), reference)
     return result if return_coverage else result[0]
+
+
+def person_mapping(est: np.ndarray, gt: np.ndarray) -> dict[int, int]:
+    """Estimated person index -> true person index, by least mean joint distance over the bout (Hungarian).
+
+    est (T, P, J, 3), gt (T, G, J, 3) m, NaN where absent; persons never seen together are not mapped. Synthetic
+    truth numbers persons by boxer, the pipeline by association order: metrics must match them, not assume them.
+    """
+    cost = np.full((est.shape[1], gt.shape[1]), 1e6)
+    for i in range(est.shape[1]):
+        for j in range(gt.shape[1]):
+            d = np.linalg.norm(est[:, i] - gt[:, j], axis=-1)
+            if np.isfinite(d).any():
+                cost[i, j] = np.nanmean(d)
+    rows, cols = linear_sum_assignment(cost)
+    return {int(r): int(c) for r, c in zip(rows, cols) if cost[r, c] < 1e6}

@@ -12,11 +12,10 @@ import torch
 
 from ringcap.body import BodyModel, BodyModelData
 from ringcap.errors import StageError
-from ringcap.eval import accel_error_mm_s2, mpjpe_mm
+from ringcap.eval import accel_error_mm_s2, mpjpe_mm, person_mapping
 from ringcap.io.ground_truth import fixed_list_to_numpy
 from ringcap.io.parquet import METADATA_KEY
 from ringcap.fit.result import SMPLFit
-from ringcap.triangulate.metrics import _person_mapping  # the triangulation's id matching, reused as is
 from ringcap.triangulate.stage import Joints3D
 
 MESH_CHUNK_FRAMES = 256  # frames per no-grad full-mesh forward pass (bounds memory)
@@ -42,7 +41,7 @@ def _on_frames(frames: np.ndarray, values: np.ndarray, target_frames: np.ndarray
 def _matched(points: np.ndarray, gt: np.ndarray) -> np.ndarray:
     """Estimates (T, P_est, J, 3) re-indexed to the true persons (T, P_gt, J, 3) by the triangulation's matching."""
     out = np.full(gt.shape, np.nan)
-    for e, g in _person_mapping(points[..., :17, :], gt[..., :17, :]).items():
+    for e, g in person_mapping(points[..., :17, :], gt[..., :17, :]).items():
         out[:, g] = points[:, e]
     return out
 
@@ -96,7 +95,7 @@ def fit_metrics(fit: SMPLFit, gt_smpl_table: pa.Table | None, gt_joints_table: p
     fit17 = _on_frames(fit.frame, fit.joints_coco17, frames)
     fit24 = _on_frames(fit.frame, fit.joints_smpl24, frames)
     tri17 = _on_frames(triangulated.frame, triangulated.points, frames)
-    mapping = _person_mapping(fit17, gt17)
+    mapping = person_mapping(fit17, gt17)
     m17, m24 = np.full(gt17.shape, np.nan), np.full(gt24.shape, np.nan)
     for e, g in mapping.items():
         m17[:, g], m24[:, g] = fit17[:, e], fit24[:, e]

@@ -21,19 +21,21 @@ def read_fit(path: str | os.PathLike[str]) -> SmplSequence:
 
 
 def read_ground_truth_smpl24(directory: str | os.PathLike[str], fit: SmplSequence) -> np.ndarray | None:
-    """True SMPL-24 joints (K, T, 24, 3) m in the fit's person order and frames (``joints3d.parquet`` of
-    ringcap.synth), or None when the ground truth lacks a person or frame of the fit. Person ids are assumed to be
-    the ground truth's boxer indices (the association stage numbers persons that way on synthetic bouts)."""
+    """True SMPL-24 joints (G, T, 24, 3) m of every true person on the fit's frames, in the truth's person order
+    (``joints3d.parquet`` of ringcap.synth), or None when the truth lacks one of the fit's frames. The fit's persons
+    are matched to these by :func:`ringcap.eval.person_mapping` where they are scored (the pipeline's person ids
+    need not be the truth's boxer indices)."""
     table = read_ground_truth(Path(directory) / "joints3d.parquet", KIND_JOINTS3D)
     frames = table["frame"].to_numpy().astype(np.int64)
     persons = table["person"].to_numpy().astype(np.int64)
     joints = fixed_list_to_numpy(table["smpl24_m"], (24, 3))
+    true_ids = np.unique(persons)
     lookup = {(int(p), int(f)): i for i, (p, f) in enumerate(zip(persons, frames))}
-    out = np.full((fit.n_persons, fit.n_frames, 24, 3), np.nan)
-    for k, pid in enumerate(fit.person_ids):
+    out = np.full((len(true_ids), fit.n_frames, 24, 3), np.nan)
+    for g, pid in enumerate(true_ids):
         for t, f in enumerate(fit.frames):
             i = lookup.get((int(pid), int(f)))
             if i is None:
                 return None
-            out[k, t] = joints[i]
+            out[g, t] = joints[i]
     return out

@@ -11,7 +11,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from ringcap.eval import floor_penetration_mm, foot_skating_mm, interpenetration_depth_mm, mpjpe_mm
+from ringcap.eval import floor_penetration_mm, foot_skating_mm, interpenetration_depth_mm, mpjpe_mm, person_mapping
 from ringcap.physics.humanoid import HumanoidModel
 from ringcap.physics.mpc import PhysicsResult, body_segments
 from ringcap.physics.reference import SmplSequence, person_qpos
@@ -91,7 +91,8 @@ def physics_metrics(result: PhysicsResult, model: HumanoidModel, fit: SmplSequen
                     gt_joints: np.ndarray | None = None, floor_z_m: float = 0.0, seconds: float | None = None
                     ) -> dict[str, Any]:
     """Metrics of the simulated motion against the kinematic fit (and ground-truth joints (K, T, 24, 3) m when
-    given, same person order and frames); ``seconds`` is the stage's run time when known."""
+    given, (G, T, 24, 3) on the same frames, any person order: persons are matched on the kinematic fit);
+    ``seconds`` is the stage's run time when known."""
     kin_joints, kin_caps = kinematic_bodies(model, fit)
     radii = result.radii
     weight_pct = result.residual_force_n / result.body_weight_n[:, None] * 100.0
@@ -120,8 +121,11 @@ def physics_metrics(result: PhysicsResult, model: HumanoidModel, fit: SmplSequen
         "timings_s": {k: round(v, 3) for k, v in result.timings_s.items()},
     }
     if gt_joints is not None:
-        out["mpjpe_mm"] = float(mpjpe_mm(result.joints, gt_joints))
-        out["kinematic_mpjpe_mm"] = float(mpjpe_mm(kin_joints, gt_joints))
+        mapping = person_mapping(kin_joints.transpose(1, 0, 2, 3), gt_joints.transpose(1, 0, 2, 3))
+        mine = sorted(mapping)
+        truth = gt_joints[[mapping[k] for k in mine]]
+        out["mpjpe_mm"] = float(mpjpe_mm(result.joints[mine], truth))
+        out["kinematic_mpjpe_mm"] = float(mpjpe_mm(kin_joints[mine], truth))
     if seconds is not None:
         out["seconds"] = float(seconds)
     return out

@@ -9,9 +9,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
-from ringcap.eval import identity_accuracy, joint_errors_mm, mpjpe_mm
+from ringcap.eval import identity_accuracy, joint_errors_mm, mpjpe_mm, person_mapping
 from ringcap.io.ground_truth import KIND_JOINTS3D, fixed_list_to_numpy, read_ground_truth
 from ringcap.triangulate.stage import Joints3D, Source
 
@@ -37,18 +36,6 @@ def _aligned(joints: Joints3D, gt: GroundTruthJoints) -> tuple[np.ndarray, np.nd
     return est, ok
 
 
-def _person_mapping(est: np.ndarray, gt: np.ndarray) -> dict[int, int]:
-    """Estimated person index -> true person index, by least mean joint distance over the bout (Hungarian)."""
-    cost = np.full((est.shape[1], gt.shape[1]), 1e6)
-    for i in range(est.shape[1]):
-        for j in range(gt.shape[1]):
-            d = np.linalg.norm(est[:, i] - gt[:, j], axis=-1)
-            if np.isfinite(d).any():
-                cost[i, j] = np.nanmean(d)
-    rows, cols = linear_sum_assignment(cost)
-    return {int(r): int(c) for r, c in zip(rows, cols) if cost[r, c] < 1e6}
-
-
 def triangulation_metrics(joints: Joints3D, gt: GroundTruthJoints | None = None) -> dict[str, Any]:
     """Metrics of one bout x camera set. Keys carry units; fractions in [0, 1]."""
     src = joints.source
@@ -66,7 +53,7 @@ def triangulation_metrics(joints: Joints3D, gt: GroundTruthJoints | None = None)
     if gt is None:
         return out
     est, _ = _aligned(joints, gt)
-    mapping = _person_mapping(est, gt.points)
+    mapping = person_mapping(est, gt.points)
     # Estimates re-indexed to their true persons (unmapped estimates are extra persons, not scored here).
     matched = np.full_like(gt.points, np.nan)
     for e, g in mapping.items():
