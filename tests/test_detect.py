@@ -118,3 +118,14 @@ def test_bad_settings_and_missing_model_fail_clearly(tmp_path):
     (tmp_path / "junk.onnx").write_bytes(b"not a model")
     with pytest.raises(StageError, match="cannot load ONNX model"):
         Detector(DetectorSettings(model=str(tmp_path / "junk.onnx")))
+
+
+def test_training_draws_overlapping_boxers_more_often():
+    from ringcap.models.train_detector import overlap_weights
+    apart = np.array([[0, 0, 10, 30], [50, 0, 60, 30]], np.float32)
+    hidden = np.array([[0, 0, 10, 30], [2, 1, 11, 29]], np.float32)  # IoU ~0.7: one behind the other
+    alone = np.array([[0, 0, 10, 30]], np.float32)
+    p = overlap_weights([apart, hidden, alone, np.zeros((0, 4), np.float32)], 3.0)
+    assert p.sum() == pytest.approx(1.0)
+    assert p[1] == pytest.approx(3 * p[0]) and p[0] == p[2] == p[3]
+    np.testing.assert_allclose(overlap_weights([apart, hidden], 1.0), [0.5, 0.5])

@@ -6,8 +6,10 @@ where BOUT_DIR is a synthetic bout (``ringcap.synth`` output; its truth boxes st
 
 Per model, the same crops in the same batches of ``--batch``:
 - bare: ``session.run`` on pre-normalised (B, 3, 256, 192) float32 blobs only;
-- stage: :meth:`PoseEstimator.crops_of` (affine crops) + :meth:`PoseEstimator.estimate` (normalisation, run, DARK
-  decoding, mapping to frame px) from decoded frames held in memory;
+- stage, sequential: :meth:`PoseEstimator.crops_of` (affine crops) + :meth:`PoseEstimator.estimate` (normalisation,
+  run, DARK decoding, mapping to frame px) from decoded frames held in memory, one after the other;
+- stage, as it runs (demo model only): :func:`ringcap.pose2d.pose_frames` on the same frames held in memory (the
+  model runs in a worker thread while the next batch is cropped): the stage's own throughput;
 - stage + video (demo model only): :func:`ringcap.pose2d.pose_camera` on the camera's mp4, decoding included (the
   stage runs the model in a worker thread while it decodes and crops the next batch), over the bare time.
 Each timing is the median of ``--repeats`` runs after a warm-up run.
@@ -30,7 +32,7 @@ import torch  # noqa: E402
 from ringcap.io.ground_truth import KIND_KEYPOINTS2D, read_ground_truth  # noqa: E402
 from ringcap.io.video import iter_frames  # noqa: E402
 from ringcap.models.nets import ViTPose, export_onnx  # noqa: E402
-from ringcap.pose2d import PoseEstimator, PoseSettings, pose_camera  # noqa: E402
+from ringcap.pose2d import PoseEstimator, PoseSettings, pose_camera, pose_frames  # noqa: E402
 from ringcap.pose2d.crop import normalize_crops  # noqa: E402
 from ringcap.track import Tracks  # noqa: E402
 from ringcap.track.stage import gt_boxes  # noqa: E402
@@ -97,6 +99,10 @@ def main() -> None:
           f"CPU ({os.cpu_count()} cores visible)")
     demo = PoseSettings(threads=args.threads, batch_size=args.batch)
     t_bare = bench_model("demo (ringcap_pose.onnx)", demo, frames, boxes, args.batch, args.repeats)
+    in_memory = list(enumerate(frames))
+    t_stage = median_time(lambda: pose_frames(in_memory, tracks, demo), args.repeats)
+    print(f"{'demo, pose_frames (memory)':28s} {len(tracks):5d} crops  stage    {len(tracks) / t_stage:8.1f} crops/s"
+          f"  stage/bare {t_bare / t_stage:.3f} (as the stage runs: model overlaps the next batch's crops)")
     video = args.bout / "videos" / f"{args.camera}.mp4"
     t_video = median_time(lambda: pose_camera(video, tracks, demo, n_frames=args.frames), args.repeats)
     print(f"{'demo, pose_camera + video':28s} {len(tracks):5d} crops  end to end {len(tracks) / t_video:8.1f} crops/s"

@@ -3,7 +3,8 @@
 ``python -m ringcap.models.train_detector --bouts 'DIR/*' --out src/ringcap/models/assets/ringcap_detector.onnx``
 
 The shipped model: 24 bouts made by ``ringcap synth --out DIR/sN --bout-id sN --seed N --seconds 4 --fps 10
---cameras 4`` for N = 3000..3023 (none of them a demo bout), then ``--every 1 --epochs 10 --input-hw 384 512``;
+--cameras 4`` for N = 3000..3023 (none of them a demo bout), then ``--every 1 --epochs 8 --input-hw 480 640 --overlap-weight 3``
+(frames where one boxer is partly hidden behind the other drawn 3x as often);
 its ``.train.json`` records the bouts' settings, the data and the training.
 
 CenterNet-style targets at stride 8: a Gaussian objectness peak at each box centre (focal loss), and in the 3x3
@@ -27,12 +28,14 @@ import torch
 from torch.nn import functional as F
 
 from ringcap.detect.detector import PAD_VALUE
+from ringcap.eval.tracking import box_iou
 from ringcap.models.data import DetectorSamples, detector_samples
 from ringcap.models.nets import TinyDetector, YoloxContract, export_onnx
 
 log = logging.getLogger("ringcap.models.train_detector")
 INPUT_HW = (256, 320)  # default network input (h, w) px; --input-hw overrides
 STRIDE = 8
+OVERLAP_IOU = 0.3  # boxes overlapping this much: one boxer partly hidden behind the other
 
 
 def augment(samples: DetectorSamples, idx: np.ndarray, rng: np.random.Generator
@@ -92,9 +95,22 @@ def focal_loss(logits: torch.Tensor, heat: torch.Tensor) -> torch.Tensor:
     return (pos_loss.sum() + neg_loss.sum()) / pos.sum().clamp(min=1.0)
 
 
+def overlap_weights(boxes: list[np.ndarray], weight: float, min_iou: float = OVERLAP_IOU) -> np.ndarray:
+    """(S,) sampling probabilities: images where two persons' boxes overlap by more than ``min_iou`` (one boxer
+    partly hidden behind the other, the detector's hardest case) are drawn ``weight`` times as often."""
+    w = np.ones(len(boxes))
+    for i, b in enumerate(boxes):
+        if len(b) > 1:
+            iou = box_iou(b.astype(np.float64), b.astype(np.float64)) - np.eye(len(b))
+            if iou.max() > min_iou:
+                w[i] = weight
+    return w / w.sum()
+
+
 def train(samples: DetectorSamples, epochs: int, batch: int, lr: float, seed: int,
-          init: Path | None = None) -> TinyDetector:
+          init: Path | None = None, overlap_weight: float = 1.0) -> TinyDetector:
     rng = np.random.default_rng(seed)
+    draw = overlap_weights(samples.boxes, overlap_weight)
     torch.manual_seed(seed)
     net = TinyDetector()
     if init is not None:
@@ -105,7 +121,8 @@ def train(samples: DetectorSamples, epochs: int, batch: int, lr: float, seed: in
     net.train()
     start = time.time()
     for epoch in range(epochs):
-        order = rng.permutation(len(samples.images))
+        order = rng.choice(len(samples.images), len(samples.images), p=draw) if overlap_weight != 1.0 \
+            else rng.permutation(len(samples.images))
         total = 0.0
         for step in range(steps_per_epoch):
             images, boxes = augment(samples, order[step * batch:(step + 1) * batch], rng)
@@ -143,6 +160,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--lr", type=float, default=4e-3)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--overlap-weight", type=float, default=1.0,
+                        help="draw images where two persons overlap (IoU > 0.3) this many times as often")
     parser.add_argument("--init", type=Path, help="start from these weights (a .pt state dict a run saved)")
     parser.add_argument("--input-hw", type=int, nargs=2, default=INPUT_HW, metavar=("H", "W"),
                         help="network input, px (multiples of 32)")
@@ -157,13 +176,14 @@ def main(argv: list[str] | None = None) -> None:
     samples = detector_samples(bouts, input_hw, args.every)
     log.info("%d images from %d bouts", len(samples.images), len(bouts))
     start = time.time()
-    net = train(samples, args.epochs, args.batch, args.lr, args.seed, args.init)
+    net = train(samples, args.epochs, args.batch, args.lr, args.seed, args.init, args.overlap_weight)
     torch.save(net.state_dict(), args.out.with_suffix(".pt"))
     seconds = time.time() - start
     export_onnx(YoloxContract(net), torch.zeros(1, 3, *input_hw), args.out, "output", dynamic_batch=False)
     info = {"bouts": [b.name for b in bouts], "bout_settings": bout_settings(bouts), "images": len(samples.images),
             "epochs": args.epochs,
             "batch": args.batch, "lr": args.lr, "seed": args.seed, "init": str(args.init) if args.init else None,
+            "overlap_weight": args.overlap_weight,
             "train_seconds": round(seconds),
             "input_hw": list(input_hw), "strides": [STRIDE], "torch": torch.__version__}
     args.out.with_suffix(".train.json").write_text(json.dumps(info, indent=1))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import Future, ThreadPoolExecutor
-from typing import Any
+from typing import Any, Iterable
 
 import numpy as np
 import pyarrow as pa
@@ -26,11 +26,24 @@ FRAMES_PER_BATCH = 8  # frames whose crops go to the model together (with 2 boxe
 def pose_camera(video: str | os.PathLike[str], tracks: Tracks, settings: PoseSettings, *, frame_offset: int = 0,
                 n_frames: int | None = None, max_bad_frames: int = 10, bout: str | None = None
                 ) -> Keypoints2D:
-    """Top-down pose of every tracked box -> Keypoints2D (frames on the bout timeline: video frame + offset).
+    """Top-down pose of every tracked box of one camera's video -> Keypoints2D (frames on the bout timeline: video
+    frame + offset); frames that do not decode keep no rows (see :func:`pose_frames`)."""
+    last = int(tracks.frame.max()) + 1 if len(tracks) else 0
+    frames = video_frames(video, tracks.camera, min(n_frames or last, last), max_bad_frames)
+    try:
+        return pose_frames(frames, tracks, settings, frame_offset=frame_offset)
+    except VideoError as exc:
+        raise StageError(str(exc), bout=bout, camera=tracks.camera) from exc
 
-    Crops of ``FRAMES_PER_BATCH`` frames are batched into one model call; frames that do not decode keep no rows.
-    The model runs in a worker thread on one batch while this thread decodes and crops the next (one batch in
-    flight, so memory stays bounded).
+
+def pose_frames(frames: Iterable[tuple[int, np.ndarray | None]], tracks: Tracks, settings: PoseSettings, *,
+                frame_offset: int = 0) -> Keypoints2D:
+    """Top-down pose of every tracked box in ``frames`` ((video frame, (H, W, 3) uint8 BGR or None) in order)
+    -> Keypoints2D.
+
+    Crops of ``FRAMES_PER_BATCH`` frames are batched into one model call. The model runs in a worker thread on one
+    batch while this thread crops and normalises the next (one batch in flight, so memory stays bounded;
+    onnxruntime and OpenCV release the GIL).
     """
     estimator = PoseEstimator(settings)
     order = np.argsort(tracks.frame, kind="stable")
@@ -56,20 +69,16 @@ def pose_camera(video: str | os.PathLike[str], tracks: Tracks, settings: PoseSet
         collect()
         in_flight.append((worker.submit(estimator.infer, blob, center, scale), idx))
 
-    last = max(wanted) + 1 if wanted else 0
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="pose2d") as worker:
-        try:
-            for index, image in video_frames(video, tracks.camera, min(n_frames or last, last), max_bad_frames):
-                if image is None or index not in wanted:
-                    continue
-                idx = order[np.searchsorted(frames_sorted, index, "left"):
-                            np.searchsorted(frames_sorted, index, "right")]
-                crops, center, scale = estimator.crops_of(image, tracks.box[idx])
-                pending.append((crops, center, scale, idx))
-                if len(pending) >= FRAMES_PER_BATCH:
-                    flush()
-        except VideoError as exc:
-            raise StageError(str(exc), bout=bout, camera=tracks.camera) from exc
+        for index, image in frames:
+            if image is None or index not in wanted:
+                continue
+            idx = order[np.searchsorted(frames_sorted, index, "left"):
+                        np.searchsorted(frames_sorted, index, "right")]
+            crops, center, scale = estimator.crops_of(image, tracks.box[idx])
+            pending.append((crops, center, scale, idx))
+            if len(pending) >= FRAMES_PER_BATCH:
+                flush()
         flush()
         collect()
     return Keypoints2D.concat(parts).sorted()
