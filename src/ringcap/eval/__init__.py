@@ -28,6 +28,6 @@ from ringcap.eval.tracking import box_iou, identity_accuracy, tracking_metrics, 
 __all__ = [
     "accel_error_mm_s2", "box_iou", "floor_penetration_mm", "foot_skating_mm", "foot_skating_mm_s",
     "identity_accuracy", "interpenetration_depth_mm", "joint_errors_mm", "limb_correct", "mpjpe_mm",
-    "mpjpe_procrustes_mm", "mpjpe_root_aligned_mm", "pck", "pck05", "pck10", "pcp", "person_mapping", "procrustes_align",
-    "segment_distance", "tracking_metrics", "tracking_metrics_points",
+    "mpjpe_procrustes_mm", "mpjpe_root_aligned_mm", "pck", "pck05", "pck10", "pcp", "person_mapping",
+    "procrustes_align", "segment_distance", "tracking_metrics", "tracking_metrics_points",
 ]

@@ -3,8 +3,9 @@
 ``python -m ringcap.models.train_detector --bouts 'DIR/*' --out src/ringcap/models/assets/ringcap_detector.onnx``
 
 The shipped model: 24 bouts made by ``ringcap synth --out DIR/sN --bout-id sN --seed N --seconds 4 --fps 10
---cameras 4`` for N = 3000..3023 (none of them a demo bout), then ``--every 1 --epochs 8 --input-hw 480 640 --overlap-weight 3``
-(frames where one boxer is partly hidden behind the other drawn 3x as often);
+--cameras 4`` for N = 3000..3023 (none of them a demo bout), then
+``--every 1 --epochs 8 --input-hw 480 640 --overlap-weight 3`` (frames where one boxer is partly hidden behind the
+other drawn 3x as often);
 its ``.train.json`` records the bouts' settings, the data and the training.
 
 CenterNet-style targets at stride 8: a Gaussian objectness peak at each box centre (focal loss), and in the 3x3
