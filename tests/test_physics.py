@@ -13,10 +13,11 @@ from ringcap.body import forward_numpy, load_body_model, rest_joints
 from ringcap.io import ground_truth as gt
 from ringcap.physics import (PHYSICS_SCHEMA, PhysicsSettings, SmplSequence, TrackingSettings, build_bout_model,
                              build_humanoids, perturb, person_body, physics_metrics, to_table, track_bout)
-from ringcap.physics.floor import TOES, floor_consistent_qpos, floor_lift, hinge_columns, lowest_point_z, smooth_qpos
-from ringcap.physics.ilqr import CostExpansion, Trajectory, solve
+from ringcap.physics.floor import (TOES, bend_leg, floor_consistent_qpos, floor_lift, hinge_columns, lowest_point_z,
+                                  smooth_qpos)
+from ringcap.physics.ilqr import CostExpansion, SolverState, Trajectory, ilqr_iteration, solve
 from ringcap.physics.mpc import build_reference
-from ringcap.physics.problem import PersonProblem
+from ringcap.physics.problem import PersonProblem, replace_outlier_knots
 from ringcap.physics.reference import person_qpos
 from ringcap.qa.data import BoutData
 from ringcap.qa.sections import physics_timeseries_section
@@ -142,6 +143,37 @@ def test_ilqr_swings_a_torque_limited_pendulum_up():
     # gravity torque (9.81) exceeds the limit (5): reaching the top needs pumping, not a straight push
     assert abs(traj.X[-1, 0] - np.pi) < 0.1 and abs(traj.X[-1, 1]) < 0.5
     assert traj.U[:, 0].min() < 0 < traj.U[:, 0].max()  # it pumped back and forth
+
+
+def test_outlier_derivative_knots_take_their_nearest_sound_neighbour():
+    rng = np.random.default_rng(0)
+    A, B = rng.normal(size=(5, 4, 4)), rng.normal(size=(5, 4, 2))
+    A0, B0 = A.copy(), B.copy()
+    assert replace_outlier_knots(A, B) == 0
+    np.testing.assert_array_equal(A, A0)
+    A[3, 1, 2] = 1e6  # a finite difference across a contact switch
+    A[4, 0, 0] = np.nan
+    assert replace_outlier_knots(A, B) == 2
+    for t, src in ((3, 2), (4, 2)):
+        np.testing.assert_array_equal(A[t], A0[src])
+        np.testing.assert_array_equal(B[t], B0[src])
+    np.testing.assert_array_equal(A[:3], A0[:3])
+
+
+def test_an_unsolvable_linearisation_leaves_the_regularisation_as_it_was():
+    # an indefinite control Hessian that no regularisation up to the maximum fixes (a NaN in the expansion)
+    problem = LinearQuadratic(np.eye(2), np.eye(2), np.eye(2), np.eye(2), np.eye(2), np.zeros(2))
+    broken = type("Broken", (), {})()
+    broken.__dict__.update(vars(problem))
+    for name in ("rollout", "derivatives", "state_difference"):
+        setattr(broken, name, getattr(problem, name))
+    broken.cost_expansion = lambda traj: replace(problem.cost_expansion(traj),
+                                                 luu=np.full((traj.U.shape[0], 2, 2), np.nan))
+    nominal = problem.rollout(np.ones(2), lambda t, x: np.zeros(2), 5)
+    state = SolverState(regularization=1e-4)
+    out, gains, _ = ilqr_iteration(broken, np.ones(2), nominal, state)
+    assert out is nominal and gains is None
+    assert state.regularization == 1e-4
 
 
 def test_generated_joints_match_the_body_model(body, bout):
@@ -325,6 +357,43 @@ def test_floor_consistent_reference_stands_on_the_floor(body, bout):
         assert min(lows) >= -1e-6 and np.median(lows) < 0.01  # on the floor, not floating
         assert np.all(q[:, hinge_columns(TOES)] == 0.0)
         assert 0.02 < np.median(q[:, 2] - raw[:, 2]) < 0.06  # lifted by about the sink
+
+
+def test_bend_leg_raises_the_ankle_with_the_hip_fixed():
+    hip, knee, ankle = np.array([0.1, 0.0, 0.9]), np.array([0.12, 0.05, 0.5]), np.array([0.1, -0.02, 0.08])
+    r_knee, r_hip = bend_leg(hip, knee, ankle, 0.06)
+    for r in (r_knee, r_hip):
+        np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-12)
+    new_knee = hip + r_hip @ (knee - hip)
+    new_ankle = new_knee + r_hip @ r_knee @ (ankle - knee)
+    np.testing.assert_allclose(new_ankle, ankle + (0.0, 0.0, 0.06), atol=1e-9)
+    # the knee bends in the leg's plane: its rotation axis is the plane's normal
+    axis = Rotation.from_matrix(r_knee).as_rotvec()
+    assert abs(axis @ (knee - hip)) < 1e-9 and abs(axis @ (ankle - knee)) < 1e-9
+    # a target beyond the leg's reach is clamped, not a NaN
+    assert np.all(np.isfinite(bend_leg(hip, knee, ankle, -1.0)[1]))
+
+
+def test_one_foot_below_the_floor_bends_its_leg_instead_of_lifting_the_body(body, bout):
+    # the fit sunk 3 cm with the right knee flexed (its foot in the air): only the left foot is below the floor
+    fit = replace(bout, transl=bout.transl - np.array([0.0, 0.0, 0.03]), body_pose=bout.body_pose.copy())
+    fit.body_pose[:, :, 4] = (1.2, 0.0, 0.0)  # right knee (SMPL 5)
+    model = build_bout_model(body, fit, PhysicsSettings())
+    m, d = model.model, mujoco.MjData(model.model)
+    bent = floor_consistent_qpos(model, fit, bend_legs=True)
+    lifted = floor_consistent_qpos(model, fit, bend_legs=False)
+    for k, ix in enumerate(model.index):
+        raw = person_qpos(fit, k, model.persons[k])
+        lows = []
+        for q in bent[k]:
+            d.qpos[ix.qpos] = q
+            mujoco.mj_kinematics(m, d)
+            lows.append(lowest_point_z(m, d, ix.geom))
+        assert min(lows) >= -1e-6 and np.median(lows) < 0.01
+        assert np.median(bent[k][:, 2] - raw[:, 2]) < 0.005  # the body stays where the fit put it ...
+        assert 0.02 < np.median(lifted[k][:, 2] - raw[:, 2]) < 0.05  # ... where lifting it would raise it 3 cm
+        left_knee = hinge_columns((4,))
+        assert np.median(bent[k][:, left_knee[0]] - raw[:, left_knee[0]]) > 0.05  # the left knee bends more
 
 
 def test_qa_pairs_the_kinematic_figures_with_the_physics_ones():

@@ -962,6 +962,10 @@ properties:
             description: Turn the reference's soles level where a foot is near the floor (the fit does not observe foot pitch).
             type: boolean
             default: true
+          bend_legs:
+            description: Raise a reference foot that is below the floor by bending its leg (hip fixed, foot orientation kept); the whole body is lifted only by the depth both feet share. False lifts the whole body for the deeper foot.
+            type: boolean
+            default: true
           reference_smoothing_frames:
             description: Gaussian sigma of the low-pass over time on the fit's root position, root orientation and joint angles before it becomes the reference (its frame-to-frame jitter makes the controls chatter); 0 turns it off, frames.
             type: number

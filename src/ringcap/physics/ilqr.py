@@ -102,7 +102,7 @@ class SolverState:
 
 def backward_pass(A: np.ndarray, B: np.ndarray, c: CostExpansion, mu: float) -> tuple[Gains, float, float] | None:
     """Riccati recursion -> (gains, expected linear and quadratic decrease terms), or None when ``Quu + mu I`` is
-    not positive definite at some knot."""
+    not positive definite at some knot or the gains are not finite."""
     horizon, nx, nu = B.shape
     k = np.zeros((horizon, nu))
     K = np.zeros((horizon, nu, nx))
@@ -123,6 +123,8 @@ def backward_pass(A: np.ndarray, B: np.ndarray, c: CostExpansion, mu: float) -> 
         except np.linalg.LinAlgError:
             return None
         sol = scipy.linalg.cho_solve(chol, np.column_stack([qu, qux]), check_finite=False)
+        if not np.isfinite(sol).all():  # a NaN in the expansion passes the unchecked factorisation
+            return None
         k[t], K[t] = -sol[:, 0], -sol[:, 1:]
         vx = qx + K[t].T @ (quu @ k[t]) + K[t].T @ qu + qux.T @ k[t]
         vxx = qxx + K[t].T @ quu @ K[t] + K[t].T @ qux + qux.T @ K[t]
@@ -145,6 +147,7 @@ def ilqr_iteration(problem: Problem, x0: np.ndarray, nominal: Trajectory, state:
     t2 = time.perf_counter()
     stats.derivatives_s, stats.cost_s = t1 - t0, t2 - t1
     result = None
+    before = state.regularization
     while result is None:
         result = backward_pass(A, B, expansion, state.regularization)
         if result is None:
@@ -155,6 +158,9 @@ def ilqr_iteration(problem: Problem, x0: np.ndarray, nominal: Trajectory, state:
     stats.backward_s = t3 - t2
     stats.regularization = state.regularization
     if result is None:
+        # no regularisation makes this linearisation solvable: a defect of these derivatives, not a reason to
+        # damp the next ones (left at the maximum, it took ~90 mocap frames to relax and tracking was lost)
+        state.regularization = before
         return nominal, None, stats
     gains, _, _ = result
     best = nominal

@@ -95,14 +95,14 @@ def velocity_feedforward(model: HumanoidModel) -> np.ndarray:
 
 def build_reference(model: HumanoidModel, seq: SmplSequence, substeps: int, pad_steps: int,
                     floor_z_m: float = 0.0, flat_toes: bool = True, level_feet: bool = True,
-                    smoothing_frames: float = 0.0) -> Reference:
+                    smoothing_frames: float = 0.0, bend_legs: bool = True) -> Reference:
     """Reference of every person at simulation steps (from :func:`floor_consistent_qpos`, low-passed over
     ``smoothing_frames``), padded by holding the last frame for ``pad_steps``."""
     m = model.model
     d = mujoco.MjData(m)
     dt = m.opt.timestep
     qpos, qvel = [], []
-    frames_qpos = floor_consistent_qpos(model, seq, floor_z_m, flat_toes, level_feet, smoothing_frames)
+    frames_qpos = floor_consistent_qpos(model, seq, floor_z_m, flat_toes, level_feet, smoothing_frames, bend_legs)
     for q in frames_qpos:
         q = resample_qpos(q, substeps)
         q = np.concatenate([q, np.repeat(q[-1:], pad_steps, axis=0)])
@@ -152,7 +152,7 @@ class Tracker:
         self.K = len(model.persons)
         self.ref = build_reference(model, seq, self.n_sub, self.horizon + self.n_sub, settings.floor_z_m,
                                    settings.tracking.flat_toes, settings.tracking.level_feet,
-                                   settings.tracking.reference_smoothing_frames)
+                                   settings.tracking.reference_smoothing_frames, settings.tracking.bend_legs)
         self.blocks = []
         self.problems = []
         for k in range(self.K):
@@ -257,8 +257,8 @@ class Tracker:
                 return U[t] + Kp[t] @ problem.state_difference(x, Xp[t])
             nominal = problem.rollout(x0, policy, self.horizon)
         stats = {"rollouts_s": time.perf_counter() - t0, "derivatives_s": 0.0, "cost_s": 0.0, "backward_s": 0.0}
-        new_gains = gains
-        if plan is not None and gains is not None and iterations == 0:  # no re-plan: keep the shifted gains
+        new_gains = None
+        if plan is not None and gains is not None:  # the shifted gains, kept unless an iteration makes new ones
             sh = start - self.plan_start[k]
             pad = lambda a: np.concatenate([a[sh:], np.zeros((sh,) + a.shape[1:])])  # noqa: E731
             new_gains = Gains(pad(gains.k), pad(gains.K))

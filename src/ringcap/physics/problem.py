@@ -14,7 +14,8 @@ unit of their bound. Targets are clamped to ``u_ref +- control_deviation_max_rad
 ``p`` are the 23 non-root joints relative to the root joint, in world axes when ``world_offsets`` (then a trunk
 that leans or turns away from the reference costs at every joint, as it does in the MPJPE) else in the root frame.
 Transition Jacobians come from ``mujoco.mjd_transitionFD`` every ``derivative_skip`` knots (linearly interpolated
-between); the cost's Gauss-Newton expansion is analytic (site and contact-point Jacobians).
+between; a knot whose finite difference straddles a contact switch, with entries orders of magnitude above the
+others', is replaced by its nearest sound neighbour: :func:`replace_outlier_knots`); the cost's Gauss-Newton expansion is analytic (site and contact-point Jacobians).
 Optimising one person at a time against the others' plans makes each derivative about 4x cheaper than on the joint
 model (cost grows with nv^2).
 """
@@ -31,6 +32,27 @@ from ringcap.physics.ilqr import CostExpansion, Policy, Trajectory
 from ringcap.physics.settings import TrackingSettings
 
 FD_EPS = 1e-6
+# A knot's largest |A| entry this many times the median knot's is a finite difference across a contact switch
+# (measured on demo02: 1.6e6 against a median of 5e2; the backward pass then failed at any regularisation).
+DERIVATIVE_OUTLIER_RATIO = 100.0
+
+
+def replace_outlier_knots(A: np.ndarray, B: np.ndarray, ratio: float = DERIVATIVE_OUTLIER_RATIO) -> int:
+    """Replace, in place, knots of (n, nx, nx) A and (n, nx, nu) B whose largest |A| entry exceeds ``ratio`` times
+    the median knot's by the nearest other knot's (ties: the earlier); returns how many were replaced. All knots
+    outliers (impossible by the median) or fewer than 3 knots: nothing changes."""
+    n = A.shape[0]
+    if n < 3:
+        return 0
+    scale = np.abs(A).reshape(n, -1).max(axis=1)
+    bad = ~(scale <= ratio * np.nanmedian(scale))  # NaN counts as an outlier
+    good = np.flatnonzero(~bad)
+    if not bad.any() or len(good) == 0:
+        return 0
+    for t in np.flatnonzero(bad):
+        src = good[np.argmin(np.abs(good - t))]
+        A[t], B[t] = A[src], B[src]
+    return int(bad.sum())
 
 
 @dataclass(frozen=True)
@@ -282,6 +304,9 @@ class PersonProblem:
             d.ctrl[:] = traj.U[t]
             self._set_mocap(d, t)
             mujoco.mjd_transitionFD(m, d, FD_EPS, False, A[t], B[t], None, None)
+        knot_a, knot_b = A[knots], B[knots]
+        if replace_outlier_knots(knot_a, knot_b):
+            A[knots], B[knots] = knot_a, knot_b
         for a, b in zip(knots[:-1], knots[1:]):
             for t in range(a + 1, b):
                 w = (t - a) / (b - a)

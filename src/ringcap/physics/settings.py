@@ -52,6 +52,7 @@ class TrackingSettings:
 
     flat_toes: bool = True  # reference toe hinges set to zero (COCO-17 does not observe the toes)
     level_feet: bool = True  # reference soles turned level near the floor (the fit does not observe foot pitch)
+    bend_legs: bool = True  # a foot below the floor raised by bending its leg; the body lifted only for both feet
     reference_smoothing_frames: float = 1.0  # Gaussian sigma of the low-pass on the fit's qpos over time, frames
     horizon_s: float = 0.25
     derivative_skip: int = 8  # transition derivatives every this many knots, linearly interpolated between
