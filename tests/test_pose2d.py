@@ -126,6 +126,37 @@ def test_demo_model_on_true_boxes_reaches_pck_and_puts_rows_on_the_bout_timeline
     assert metrics["pck10"] >= 0.95 and metrics["pck05"] >= 0.85, metrics  # the targets
 
 
+def test_batched_in_place_crops_match_the_per_crop_path_with_and_without_overlap(small_bout):
+    from ringcap.io.video import iter_frames
+    from ringcap.pose2d import pose_frames
+    from ringcap.track import Tracks
+
+    _, tracks = _gt_tracks(small_bout, "cam02")
+    keep = tracks.frame < 20
+    # every box of frames 5..9 four times over: batches of uneven size that outgrow the buffer's first allocation
+    extra = keep & (tracks.frame >= 5) & (tracks.frame < 10)
+    rows = np.concatenate([np.flatnonzero(keep)] + [np.flatnonzero(extra)] * 3)
+    tracks = Tracks("cam02", tracks.frame[rows], tracks.frame[rows], tracks.track_id[rows] + 10 * np.repeat(
+        np.arange(4), [keep.sum()] + [extra.sum()] * 3), tracks.box[rows], tracks.score[rows])
+    frames = list(iter_frames(small_bout / "videos" / "cam02.mp4", "cam02", frames=set(range(20))))
+    frames[3] = (frames[3][0], None)  # a frame that did not decode keeps no rows
+    settings = PoseSettings(threads=1)
+    inline = pose_frames(frames, tracks, settings)
+    overlapped = pose_frames(frames, tracks, settings, overlap=True)
+    est = PoseEstimator(settings)
+    expected = {}
+    for index, image in frames:
+        sel = np.flatnonzero(tracks.frame == index)
+        if image is None or not len(sel):
+            continue
+        xy, _ = est.estimate(*est.crops_of(image, tracks.box[sel]))
+        expected.update({(index, int(t)): p for t, p in zip(tracks.track_id[sel], xy)})
+    assert len(inline) == len(overlapped) == len(expected) and 3 not in set(inline.frame.tolist())
+    for kp in (inline, overlapped):
+        for f, t, xy in zip(kp.frame, kp.track_id, kp.xy):
+            np.testing.assert_allclose(xy, expected[(int(f), int(t))], atol=1e-3)
+
+
 @pytest.mark.slow
 def test_vitpose_b_architecture_exports_and_runs_through_the_contract(tmp_path):
     torch.manual_seed(0)

@@ -6,12 +6,13 @@ where BOUT_DIR is a synthetic bout (``ringcap.synth`` output; its truth boxes st
 
 Per model, the same crops in the same batches of ``--batch``:
 - bare: ``session.run`` on pre-normalised (B, 3, 256, 192) float32 blobs only;
-- stage, sequential: :meth:`PoseEstimator.crops_of` (affine crops) + :meth:`PoseEstimator.estimate` (normalisation,
-  run, DARK decoding, mapping to frame px) from decoded frames held in memory, one after the other;
-- stage, as it runs (demo model only): :func:`ringcap.pose2d.pose_frames` on the same frames held in memory (the
-  model runs in a worker thread while the next batch is cropped): the stage's own throughput;
-- stage + video (demo model only): :func:`ringcap.pose2d.pose_camera` on the camera's mp4, decoding included (the
-  stage runs the model in a worker thread while it decodes and crops the next batch), over the bare time.
+- stage, sequential: :meth:`PoseEstimator.blob_of` (affine crops normalised in place) + :meth:`PoseEstimator.infer`
+  (run, DARK decoding, mapping to frame px) from decoded frames held in memory, one after the other;
+- stage, as it runs (demo model only): :func:`ringcap.pose2d.pose_frames` on the same frames held in memory, as the
+  stage runs it (crops written into one batch buffer, model inline), and with ``overlap=True`` (the model in a
+  worker thread while the next batch is cropped);
+- stage + video (demo model only): :func:`ringcap.pose2d.pose_camera` on the camera's mp4, decoding included, over
+  the bare time.
 Each timing is the median of ``--repeats`` runs after a warm-up run.
 """
 
@@ -33,7 +34,6 @@ from ringcap.io.ground_truth import KIND_KEYPOINTS2D, read_ground_truth  # noqa:
 from ringcap.io.video import iter_frames  # noqa: E402
 from ringcap.models.nets import ViTPose, export_onnx  # noqa: E402
 from ringcap.pose2d import PoseEstimator, PoseSettings, pose_camera, pose_frames  # noqa: E402
-from ringcap.pose2d.crop import normalize_crops  # noqa: E402
 from ringcap.track import Tracks  # noqa: E402
 from ringcap.track.stage import gt_boxes  # noqa: E402
 
@@ -62,9 +62,7 @@ def load(bout: Path, camera: str, n_frames: int) -> tuple[list[np.ndarray], list
 
 def bench_model(name: str, settings: PoseSettings, frames, boxes, batch: int, repeats: int) -> float:
     est = PoseEstimator(settings)
-    prepared = [est.crops_of(img, b) for img, b in zip(frames, boxes)]
-    crops = np.concatenate([p[0] for p in prepared])
-    blob = normalize_crops(crops)
+    blob = np.concatenate([est.blob_of(img, b)[0] for img, b in zip(frames, boxes)])
     n = len(blob)
     per_frame = max(1, batch // max(1, int(np.mean([len(b) for b in boxes]))))
 
@@ -74,8 +72,8 @@ def bench_model(name: str, settings: PoseSettings, frames, boxes, batch: int, re
 
     def stage() -> None:
         for i in range(0, len(frames), per_frame):
-            parts = [est.crops_of(img, b) for img, b in zip(frames[i:i + per_frame], boxes[i:i + per_frame])]
-            est.estimate(*(np.concatenate(x) for x in zip(*parts)))
+            parts = [est.blob_of(img, b) for img, b in zip(frames[i:i + per_frame], boxes[i:i + per_frame])]
+            est.infer(*(np.concatenate(x) for x in zip(*parts)))
 
     t_bare, t_stage = median_time(bare, repeats), median_time(stage, repeats)
     print(f"{name:28s} {n:5d} crops  bare run {n / t_bare:8.1f} crops/s  stage {n / t_stage:8.1f} crops/s  "
@@ -100,13 +98,15 @@ def main() -> None:
     demo = PoseSettings(threads=args.threads, batch_size=args.batch)
     t_bare = bench_model("demo (ringcap_pose.onnx)", demo, frames, boxes, args.batch, args.repeats)
     in_memory = list(enumerate(frames))
-    t_stage = median_time(lambda: pose_frames(in_memory, tracks, demo), args.repeats)
-    print(f"{'demo, pose_frames (memory)':28s} {len(tracks):5d} crops  stage    {len(tracks) / t_stage:8.1f} crops/s"
-          f"  stage/bare {t_bare / t_stage:.3f} (as the stage runs: model overlaps the next batch's crops)")
+    for overlap, how in ((False, "as the stage runs: crops into one batch buffer, model inline"),
+                         (True, "overlap=True: model in a worker thread while the next batch is cropped")):
+        t_stage = median_time(lambda: pose_frames(in_memory, tracks, demo, overlap=overlap), args.repeats)
+        print(f"{'demo, pose_frames (memory)':28s} {len(tracks):5d} crops  stage    {len(tracks) / t_stage:8.1f} "
+              f"crops/s  stage/bare {t_bare / t_stage:.3f} ({how})")
     video = args.bout / "videos" / f"{args.camera}.mp4"
     t_video = median_time(lambda: pose_camera(video, tracks, demo, n_frames=args.frames), args.repeats)
     print(f"{'demo, pose_camera + video':28s} {len(tracks):5d} crops  end to end {len(tracks) / t_video:8.1f} crops/s"
-          f"  end-to-end/bare {t_bare / t_video:.3f} (decoding included; model runs overlap the next batch's crops)")
+          f"  end-to-end/bare {t_bare / t_video:.3f} (decoding included)")
     if not args.skip_vitpose:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "vitpose_b_random.onnx"

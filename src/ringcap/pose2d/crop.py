@@ -50,22 +50,46 @@ def warp_crops(frame_bgr: np.ndarray, affines: np.ndarray, input_hw: tuple[int, 
     return crops
 
 
-# Value v of BGR channel c -> (v - mean) / std of that colour: one float32 table of 256 entries per channel.
-_NORMALIZED_BGR = ((np.arange(256, dtype=np.float32)[:, None] - IMAGENET_MEAN_RGB[::-1]) / IMAGENET_STD_RGB[::-1]
-                   ).reshape(1, 256, 3).astype(np.float32)
+# Value v of colour c -> (v - mean) / std of that colour: one float32 table of 256 entries per RGB channel.
+_NORMALIZED_RGB = tuple(((np.arange(256, dtype=np.float32) - IMAGENET_MEAN_RGB[c]) / IMAGENET_STD_RGB[c]
+                         ).astype(np.float32).reshape(1, 256) for c in range(3))
+
+
+def _normalize_into(crop_bgr: np.ndarray, out_chw: np.ndarray) -> None:
+    """(H, W, 3) uint8 BGR -> ``out_chw`` (3, H, W) float32 RGB, ImageNet-normalised, in place.
+
+    ``cv2.split`` makes the three planes contiguous and ``cv2.LUT`` writes each normalised plane straight into its
+    output plane: no strided HWC -> CHW copy (measured: 2x faster, crop included, than a 3-channel LUT followed by
+    a transposing copy, and about 3x faster than ``cv2.dnn.blobFromImages``)."""
+    planes = cv2.split(crop_bgr)
+    for c in range(3):
+        target = out_chw[c]
+        result = cv2.LUT(planes[2 - c], _NORMALIZED_RGB[c], dst=target)
+        if result.ctypes.data != target.ctypes.data:  # OpenCV allocated instead of writing in place
+            target[...] = result
 
 
 def normalize_crops(crops_bgr: np.ndarray) -> np.ndarray:
-    """(N, H, W, 3) uint8 BGR -> (N, 3, H, W) float32 RGB, ImageNet-normalised (mmpose's data preprocessor).
-
-    Per crop, ``cv2.LUT`` normalises all three channels in one C++ pass (to float32 HWC), and one strided copy
-    swaps BGR to RGB into the NCHW output: about 3x faster than a per-plane ``np.take`` and than
-    ``cv2.dnn.blobFromImages``, and equal to the formula to rounding."""
+    """(N, H, W, 3) uint8 BGR -> (N, 3, H, W) float32 RGB, ImageNet-normalised (mmpose's data preprocessor)."""
     n, h, w = crops_bgr.shape[:3]
     out = np.empty((n, 3, h, w), np.float32)
     for i in range(n):
-        out[i] = cv2.LUT(crops_bgr[i], _NORMALIZED_BGR).transpose(2, 0, 1)[::-1]
+        _normalize_into(crops_bgr[i], out[i])
     return out
+
+
+def normalized_crops(frame_bgr: np.ndarray, affines: np.ndarray, input_hw: tuple[int, int],
+                     out: np.ndarray | None = None) -> np.ndarray:
+    """(h, w, 3) uint8 BGR, (N, 2, 3) affines -> (N, 3, H, W) float32 RGB normalised crops: :func:`warp_crops`
+    then :func:`normalize_crops`, one crop at a time through a reused buffer (written into ``out`` when given)."""
+    H, W = input_hw
+    blob = out if out is not None else np.empty((len(affines), 3, H, W), np.float32)
+    crop = np.empty((H, W, 3), np.uint8)
+    for i, A in enumerate(affines):
+        cv2.warpAffine(frame_bgr, A, (W, H), dst=crop, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                       borderValue=(0, 0, 0))
+        _normalize_into(crop, blob[i])
+    return blob
 
 
 def heatmap_to_frame(coords_hm: np.ndarray, center: np.ndarray, scale: np.ndarray, heatmap_hw: tuple[int, int]

@@ -15,7 +15,8 @@ import numpy as np
 from ringcap.detect.runtime import input_hw, open_session
 from ringcap.errors import ConfigError, StageError
 from ringcap.joints import COCO17_FLIP
-from ringcap.pose2d.crop import box_center_scale, crop_affines, heatmap_to_frame, normalize_crops, warp_crops
+from ringcap.pose2d.crop import (box_center_scale, crop_affines, heatmap_to_frame, normalize_crops, normalized_crops,
+                                 warp_crops)
 from ringcap.pose2d.decode import decode_heatmaps, flip_back
 
 
@@ -47,7 +48,8 @@ class PoseSettings:
 
 
 class PoseEstimator:
-    """``estimate(crops, center, scale)`` on prepared crops, or ``crops_of(frame, boxes)`` to prepare them."""
+    """``estimate(crops, center, scale)`` on uint8 crops from ``crops_of(frame, boxes)``, or ``infer(blob, center,
+    scale)`` on the normalised crops of ``blob_of(frame, boxes)`` (the stage's path: crop and normalisation fused)."""
 
     def __init__(self, settings: PoseSettings) -> None:
         settings.validate()
@@ -63,6 +65,14 @@ class PoseEstimator:
         """(H, W, 3) uint8, (N, 4) px -> crops (N, h, w, 3) uint8 BGR, centres (N, 2) px, scales (N, 2) px."""
         center, scale = box_center_scale(boxes, self.input_hw, self.settings.padding)
         return warp_crops(frame_bgr, crop_affines(center, scale, self.input_hw), self.input_hw), center, scale
+
+    def blob_of(self, frame_bgr: np.ndarray, boxes: np.ndarray, out: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(H, W, 3) uint8, (N, 4) px -> normalised crops (N, 3, h, w) float32 (written into ``out`` when given),
+        centres (N, 2) px, scales (N, 2) px."""
+        center, scale = box_center_scale(boxes, self.input_hw, self.settings.padding)
+        blob = normalized_crops(frame_bgr, crop_affines(center, scale, self.input_hw), self.input_hw, out)
+        return blob, center, scale
 
     def run(self, blob: np.ndarray) -> np.ndarray:
         """(B, 3, h, w) float32 -> (B, 17, hh, ww) heatmaps, in chunks of ``batch_size`` (or the model's batch)."""

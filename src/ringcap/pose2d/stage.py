@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import nullcontext
 from typing import Any, Iterable
 
 import numpy as np
@@ -15,7 +16,6 @@ from ringcap.eval.keypoints2d import pck
 from ringcap.eval.tracking import box_iou
 from ringcap.io.ground_truth import fixed_list_to_numpy
 from ringcap.io.keypoints2d import Keypoints2D
-from ringcap.pose2d.crop import normalize_crops
 from ringcap.pose2d.estimator import PoseEstimator, PoseSettings
 from ringcap.track.frames import video_frames
 from ringcap.track.table import Tracks
@@ -37,20 +37,21 @@ def pose_camera(video: str | os.PathLike[str], tracks: Tracks, settings: PoseSet
 
 
 def pose_frames(frames: Iterable[tuple[int, np.ndarray | None]], tracks: Tracks, settings: PoseSettings, *,
-                frame_offset: int = 0) -> Keypoints2D:
+                frame_offset: int = 0, overlap: bool = False) -> Keypoints2D:
     """Top-down pose of every tracked box in ``frames`` ((video frame, (H, W, 3) uint8 BGR or None) in order)
     -> Keypoints2D.
 
-    Crops of ``FRAMES_PER_BATCH`` frames are batched into one model call. The model runs in a worker thread on one
-    batch while this thread crops and normalises the next (one batch in flight, so memory stays bounded;
-    onnxruntime and OpenCV release the GIL).
+    The normalised crops of ``FRAMES_PER_BATCH`` frames are written in place into one batch buffer (no per-crop
+    arrays, no concatenation) and go to the model in one call. ``overlap`` runs the model in a worker thread on one
+    batch while this thread crops the next (two buffers, one batch in flight; onnxruntime and OpenCV release the
+    GIL): it pays only where onnxruntime's threads leave a core free, and costs where they use every core.
     """
     estimator = PoseEstimator(settings)
     order = np.argsort(tracks.frame, kind="stable")
     frames_sorted = tracks.frame[order]
     wanted = set(int(f) for f in np.unique(tracks.frame))
     parts: list[Keypoints2D] = []
-    pending: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []  # crops, centre, scale, row idx
+    batches = [_CropBatch(estimator), _CropBatch(estimator)]  # filled / in flight, alternating
     in_flight: list[tuple[Future, np.ndarray]] = []
 
     def collect() -> None:
@@ -60,28 +61,64 @@ def pose_frames(frames: Iterable[tuple[int, np.ndarray | None]], tracks: Tracks,
                                      tracks.track_id[idx], xy, conf, tracks.box[idx]))
         in_flight.clear()
 
-    def flush() -> None:
-        if not pending:
+    def flush(worker: ThreadPoolExecutor | None) -> None:
+        batch = batches[0]
+        if batch.frames == 0:
             return
-        crops, center, scale, idx = (np.concatenate(p) for p in zip(*pending))
-        pending.clear()
-        blob = normalize_crops(crops)
+        blob, center, scale, idx = batch.take()
         collect()
-        in_flight.append((worker.submit(estimator.infer, blob, center, scale), idx))
+        future = worker.submit(estimator.infer, blob, center, scale) if worker else _done(estimator.infer(
+            blob, center, scale))
+        in_flight.append((future, idx))
+        batches.reverse()
 
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="pose2d") as worker:
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="pose2d") if overlap else nullcontext() as worker:
         for index, image in frames:
             if image is None or index not in wanted:
                 continue
             idx = order[np.searchsorted(frames_sorted, index, "left"):
                         np.searchsorted(frames_sorted, index, "right")]
-            crops, center, scale = estimator.crops_of(image, tracks.box[idx])
-            pending.append((crops, center, scale, idx))
-            if len(pending) >= FRAMES_PER_BATCH:
-                flush()
-        flush()
+            batches[0].add(image, tracks.box[idx], idx)
+            if batches[0].frames >= FRAMES_PER_BATCH:
+                flush(worker)
+        flush(worker)
         collect()
     return Keypoints2D.concat(parts).sorted()
+
+
+class _CropBatch:
+    """Normalised crops (N, 3, h, w) of a few frames, written in place into a buffer that grows as needed."""
+
+    def __init__(self, estimator: PoseEstimator) -> None:
+        self.estimator = estimator
+        self.buffer = np.empty((0, 3, *estimator.input_hw), np.float32)
+        self.n = 0
+        self.frames = 0
+        self.meta: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # centre, scale, row idx per frame
+
+    def add(self, image: np.ndarray, boxes: np.ndarray, idx: np.ndarray) -> None:
+        k = len(boxes)
+        if self.n + k > len(self.buffer):
+            grown = np.empty((max(2 * len(self.buffer), self.n + k, 16), *self.buffer.shape[1:]), np.float32)
+            grown[: self.n] = self.buffer[: self.n]
+            self.buffer = grown
+        _, center, scale = self.estimator.blob_of(image, boxes, out=self.buffer[self.n: self.n + k])
+        self.meta.append((center, scale, idx))
+        self.n += k
+        self.frames += 1
+
+    def take(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """-> blob (a view of the buffer: valid until the next ``add``), centres, scales, row idx; then empty."""
+        center, scale, idx = (np.concatenate(p) for p in zip(*self.meta))
+        blob = self.buffer[: self.n]
+        self.n, self.frames, self.meta = 0, 0, []
+        return blob, center, scale, idx
+
+
+def _done(value: Any) -> Future:
+    future: Future = Future()
+    future.set_result(value)
+    return future
 
 
 def pose_metrics(kp: Keypoints2D, gt_keypoints: pa.Table | None, camera: str, frame_offset: int = 0
