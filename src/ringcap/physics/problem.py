@@ -15,7 +15,8 @@ unit of their bound. Targets are clamped to ``u_ref +- control_deviation_max_rad
 that leans or turns away from the reference costs at every joint, as it does in the MPJPE) else in the root frame.
 Transition Jacobians come from ``mujoco.mjd_transitionFD`` every ``derivative_skip`` knots (linearly interpolated
 between; a knot whose finite difference straddles a contact switch, with entries orders of magnitude above the
-others', is replaced by its nearest sound neighbour: :func:`replace_outlier_knots`); the cost's Gauss-Newton expansion is analytic (site and contact-point Jacobians).
+others', is replaced by its nearest sound neighbour: :func:`replace_outlier_knots`); the cost's Gauss-Newton
+expansion is analytic (site and contact-point Jacobians).
 Optimising one person at a time against the others' plans makes each derivative about 4x cheaper than on the joint
 model (cost grows with nv^2).
 """
