@@ -79,11 +79,7 @@ def level_weight(ankle_height_m: float, standing_height_m: float) -> float:
 def _levelled_local(parent_world: np.ndarray, ankle_world: np.ndarray, weight: float, order: str) -> np.ndarray:
     """Euler angles (3,) of the ankle's local rotation after turning its world rotation by ``weight`` of the
     smallest rotation that takes its body Y axis (the sole's normal in SMPL's canonical frame) to world +Z."""
-    up = ankle_world[:, 1]
-    axis = np.cross(up, (0.0, 0.0, 1.0))
-    s = np.linalg.norm(axis)
-    angle = float(np.arctan2(s, up[2]))
-    turn = Rotation.from_rotvec(weight * angle * axis / s) if s > 1e-9 else Rotation.identity()
+    turn = Rotation.from_rotvec(weight * smallest_rotvec(ankle_world[:, 1], np.array([0.0, 0.0, 1.0])))
     local = parent_world.T @ (turn.as_matrix() @ ankle_world)
     return Rotation.from_matrix(local).as_euler(order)
 
@@ -108,18 +104,17 @@ def bend_leg(hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray, lift_m: float
         turn = inner(reach) - inner(float(np.linalg.norm(ankle - hip)))  # < 0: bend
         r_knee = Rotation.from_rotvec(turn * normal / np.linalg.norm(normal)).as_matrix()
     bent = thigh + r_knee @ shank  # hip -> ankle after the bend
-    r_hip = _smallest_rotation(bent, target - hip)
+    r_hip = Rotation.from_rotvec(smallest_rotvec(bent, target - hip)).as_matrix()
     return r_knee, r_hip
 
 
-def _smallest_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(3, 3) the smallest rotation turning the direction of ``a`` onto that of ``b``."""
+def smallest_rotvec(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(3,) rotation vector (rad) of the smallest rotation turning the direction of ``a`` (3,) onto that of ``b``
+    (zero when they are parallel)."""
     a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
     axis = np.cross(a, b)
     s = float(np.linalg.norm(axis))
-    if s < 1e-12:
-        return np.eye(3)
-    return Rotation.from_rotvec(np.arctan2(s, float(a @ b)) * axis / s).as_matrix()
+    return np.zeros(3) if s < 1e-9 else np.arctan2(s, float(a @ b)) * axis / s
 
 
 def _bent_leg_angles(d: mujoco.MjData, bodies: np.ndarray, leg: tuple[int, ...], lift_m: float
