@@ -248,6 +248,16 @@ def test_planted_feet_do_not_skate(body):
     assert steps > 8
 
 
+def test_pelvis_moves_as_feet_can_push_it(body):
+    # the pelvis follows the stepping feet smoothly: a median horizontal acceleration near 1 g (the feet's midpoint
+    # moves in pulses) would take a root force no pair of feet supplies (the physics stage needed 26 % of body
+    # weight of residual to track such a truth)
+    m = _motion(body, 1, 8.0, 30)
+    for b in m.boxers:
+        accel = np.gradient(np.gradient(b.transl, 1 / 30, axis=0), 1 / 30, axis=0)
+        assert np.median(np.linalg.norm(accel[:, :2], axis=1)) < 0.4 * 9.81
+
+
 def test_boxers_do_not_interpenetrate_outside_clinches(body):
     for seed in (0, 4):
         m = _motion(body, seed, 20.0, 30)

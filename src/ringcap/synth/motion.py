@@ -26,6 +26,10 @@ BASE_CHEST_PITCH = 16 * DEG
 FOOT_CLEARANCE_M = 0.16  # heel/toe points of the two boxers' feet stay this far apart
 TOE_LENGTH_M = 0.17
 LEG_REACH = 0.96  # fraction of straight-leg length at the deepest planted foot: knees softly bent
+# Window of the pelvis's horizontal path over the feet's midpoint, which moves in pulses as one foot steps at a time.
+# 0.15 s left pelvis accelerations of 0.9 g (median, demo01) that no pair of feet pushes: the physics humanoids
+# tracking that truth needed a root residual of 26 % of body weight (median). 0.4 s: 0.25 g and 15 %.
+PELVIS_SMOOTHING_S = 0.4
 CANON_FWD, CANON_LEFT, CANON_UP = np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
 
 # Sphere radius (m) per SMPL24 joint for body-to-body proximity; the hands carry gloves.
@@ -156,7 +160,8 @@ def _body_and_legs(shape: BoxerShape, facing: np.ndarray, feet: FeetTrack, ch: _
     g_root = kin.upright_orient(pelvis_yaw) @ kin.axis_angle_matrix(CANON_LEFT, BASE_PELVIS_PITCH + 0.3 * ch.lean)
     fwd = np.stack([np.cos(facing), np.sin(facing), np.zeros(T)], axis=-1)
     pelvis = np.zeros((T, 3))
-    pelvis[:, :2] = _smooth(feet.ankle_m[:, :, :2].mean(axis=1), fps, 0.15) + (ch.shift[:, None] * fwd)[:, :2]
+    pelvis[:, :2] = (_smooth(feet.ankle_m[:, :, :2].mean(axis=1), fps, PELVIS_SMOOTHING_S)
+                     + (ch.shift[:, None] * fwd)[:, :2])
     # height: the highest pelvis that keeps both ankles within LEG_REACH of the straight leg
     legs = ((J["left_hip"], J["left_knee"], J["left_ankle"]), (J["right_hip"], J["right_knee"], J["right_ankle"]))
     z_bound = np.full(T, np.inf)
