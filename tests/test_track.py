@@ -298,3 +298,55 @@ def test_identity_smoothing_undoes_a_lasting_swap_and_a_flip_and_keeps_a_clean_l
     # Switched off, nothing changes.
     np.testing.assert_array_equal(smooth_identities(frame, swapped, box, hist, IdentitySettings(enabled=False)),
                                   swapped)
+
+
+def test_a_carried_box_over_the_boxer_in_front_leaves_his_appearance_evidence_intact():
+    """Person 1 hides behind person 0 (frames 40-59); his carried box collapses onto person 0's, and the online
+    tracker gives person 0's detection person 1's label meanwhile. Motion cannot tell the two labellings apart (both
+    boxes sit in one place); the detection's colours must, though the carried box covers it."""
+    from ringcap.track.identity import IdentitySettings, smooth_identities
+
+    frame, person, box, hist = _identity_rows()
+    hidden = (person == 1) & (frame >= 40) & (frame < 60)
+    box[hidden] = box[(person == 0) & (frame >= 40) & (frame < 60)]
+    hist[hidden] = np.nan
+    online = np.where((frame >= 40) & (frame < 60), 1 - person, person)
+    out = smooth_identities(frame, online, box, hist, IdentitySettings())
+    detected0 = (person == 0)
+    assert (out[detected0] == out[detected0][0]).all()
+    assert (out[person == 1] != out[detected0][0]).all()
+
+
+def test_hidden_gaps_are_interpolated_between_detections_where_the_box_lies_behind_another():
+    from ringcap.track.gaps import fill_hidden_gaps
+
+    n = 40
+    f0 = np.arange(n)
+    box0 = np.stack([np.full(n, 100.0), np.full(n, 50.0), np.full(n, 200.0), np.full(n, 250.0)], axis=1)
+    # Person 1 detected at frames 0-9 and 30-39, moving right 1 px per frame; behind person 0 in between, where the
+    # tracker carried him for frames 10-14 on a prediction that stops.
+    f1 = np.r_[np.arange(10), np.arange(30, 40)]
+    x1 = 120.0 + f1
+    box1 = np.stack([x1, np.full_like(x1, 60.0), x1 + 60, np.full_like(x1, 240.0)], axis=1)
+    carried_f = np.arange(10, 15)
+    carried = np.tile([129.0, 60.0, 189.0, 240.0], (5, 1))
+    frame = np.r_[f0, f1, carried_f]
+    tid = np.r_[np.zeros(n), np.ones(len(f1)), np.ones(5)].astype(int)
+    box = np.r_[box0, box1, carried]
+    score = np.r_[np.full(n + len(f1), 0.9), np.zeros(5)]
+
+    f, i, b, s = fill_hidden_gaps(frame, tid, box, score, max_gap_frames=30, hidden_ioa=0.5)
+    one = i == 1
+    np.testing.assert_array_equal(f[one], np.arange(40))  # the gap 10..29 filled, carried rows replaced
+    np.testing.assert_allclose(b[one][:, 0], 120.0 + np.arange(40))  # linear between frames 9 and 30
+    assert (s[one & (f >= 10) & (f < 30)] == 0).all() and (s[one & ((f < 10) | (f >= 30))] == 0.9).all()
+    np.testing.assert_array_equal(f[i == 0], f0)
+    assert (np.diff(f) >= 0).all()
+
+    # A gap longer than max_gap_frames keeps the carried rows and gets nothing more.
+    f, i, b, s = fill_hidden_gaps(frame, tid, box, score, max_gap_frames=20, hidden_ioa=0.5)
+    np.testing.assert_array_equal(f[i == 1], np.r_[np.arange(15), np.arange(30, 40)])
+    # Nobody in front (person 0 gone): an undetected person in the open is not filled in.
+    alone = tid == 1
+    f, i, b, s = fill_hidden_gaps(frame[alone], tid[alone], box[alone], score[alone], 30, 0.5)
+    np.testing.assert_array_equal(f, np.r_[np.arange(10), np.arange(30, 40)])

@@ -507,6 +507,12 @@ properties:
         - number
         - 'null'
         default: null
+      max_gap_frames:
+        description: Offline, a hidden boxer's box is interpolated between his detections around a gap up to this
+          long, where it lies inside a detected box (0 = off), frames.
+        type: integer
+        minimum: 0
+        default: 60
       identity:
         description: Offline identity smoothing of each camera's tracks (Viterbi over id permutations with the
           whole video in view; ringcap.track.identity).

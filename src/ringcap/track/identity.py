@@ -68,11 +68,13 @@ def _rows_by_frame(frame: np.ndarray) -> list[np.ndarray]:
     return np.split(order, starts[1:])
 
 
-def _exclusive_fraction(groups: list[np.ndarray], box: np.ndarray) -> np.ndarray:
-    """Rows grouped by frame, (R, 4) boxes -> (R,) fraction of each box outside the most-covering other box of its
-    frame."""
+def _exclusive_fraction(groups: list[np.ndarray], box: np.ndarray, observed: np.ndarray) -> np.ndarray:
+    """Rows grouped by frame, (R, 4) boxes, (R,) bool rows with a detection -> (R,) fraction of each box outside
+    the most-covering other detected box of its frame (a carried box is a guess behind the detection: it takes
+    nothing from the detection's view)."""
     out = np.ones(len(box))
     for rows in groups:
+        rows = rows[observed[rows]]
         if len(rows) > 1:
             inside = box_coverage(box[rows], box[rows])
             np.fill_diagonal(inside, 0.0)
@@ -99,8 +101,8 @@ def smooth_identities(frame: np.ndarray, track_id: np.ndarray, box: np.ndarray, 
     row_of = _rows_by_frame(frame)
     n_frames = len(row_of)
     frame_index = np.unique(frame, return_inverse=True)[1].reshape(-1)  # (R,) each row's frame, 0..F-1
-    weight = np.clip(_exclusive_fraction(row_of, box), 0.0, 1.0) ** 2
     has_hist = np.isfinite(hist).all(axis=1)
+    weight = np.clip(_exclusive_fraction(row_of, box, has_hist), 0.0, 1.0) ** 2
     centre = 0.5 * (box[:, :2] + box[:, 2:])
     height = np.maximum(box[:, 3] - box[:, 1], 1.0)
 

@@ -11,9 +11,10 @@ import numpy as np
 import pyarrow as pa
 
 from ringcap.detect import Detector, DetectorSettings
-from ringcap.errors import StageError, VideoError
+from ringcap.errors import ConfigError, StageError, VideoError
 from ringcap.eval.tracking import tracking_metrics
 from ringcap.track.frames import video_frames
+from ringcap.track.gaps import fill_hidden_gaps
 from ringcap.track.identity import IdentitySettings, smooth_identities
 from ringcap.track.table import Tracks
 from ringcap.track.tracker import Tracker, TrackerSettings
@@ -31,6 +32,13 @@ class TrackStageSettings:
     identity: IdentitySettings = field(default_factory=IdentitySettings)
     max_bad_frames: int = 10  # undecodable frames tolerated per video (skipped, no detections)
     max_empty_s: float | None = None  # fail when no person is detected for this long (None: only warn)
+    # Offline: a hidden boxer's box interpolated between his detections around a gap this long (0: off). On
+    # demo01 cam04 (far boxer behind the near one for ~1 s): IDF1 0.926 -> 0.961.
+    max_gap_frames: int = 60
+
+    def __post_init__(self) -> None:
+        if self.max_bad_frames < 0 or self.max_gap_frames < 0:
+            raise ConfigError("tracking.max_bad_frames and tracking.max_gap_frames must be >= 0")
 
 
 def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStageSettings, *, frame_offset: int = 0,
@@ -84,14 +92,20 @@ def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStag
                          f"{settings.max_empty_s} s)", bout=bout, camera=camera)
     frame = np.asarray(rows["frame"], np.int64)
     track_id = np.asarray(rows["track_id"], np.int64)
-    box = np.asarray(rows["box"], np.float32).reshape(-1, 4)
+    box = np.asarray(rows["box"], np.float64).reshape(-1, 4)
+    score = np.asarray(rows["score"], np.float64)
     if len(frame):
-        smoothed = smooth_identities(frame, track_id, box.astype(np.float64),
-                                     np.asarray(rows["hist"], np.float64), settings.identity)
+        smoothed = smooth_identities(frame, track_id, box, np.asarray(rows["hist"], np.float64), settings.identity)
         log.info("camera %s: identity smoothing relabelled %d of %d rows", camera,
                  int((smoothed != track_id).sum()), len(frame))
         track_id = smoothed
-    tracks = Tracks(camera, frame, frame + frame_offset, track_id, box, np.asarray(rows["score"], np.float32))
+    if settings.max_gap_frames:
+        carried = int((score == 0).sum())
+        frame, track_id, box, score = fill_hidden_gaps(frame, track_id, box, score, settings.max_gap_frames,
+                                                       settings.tracker.hidden_ioa)
+        log.info("camera %s: hidden boxes %d carried -> %d after gap filling", camera, carried,
+                 int((score == 0).sum()))
+    tracks = Tracks(camera, frame, frame + frame_offset, track_id, box.astype(np.float32), score.astype(np.float32))
     return tracks, {"n_frames": read, "bad_frames": bad, "empty_spans": empty_spans,
                     "n_tracks": int(len(np.unique(tracks.track_id)))}
 

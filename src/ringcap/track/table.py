@@ -9,12 +9,15 @@ camera          dictionary<int32, string>            camera name
 track_id        int32                                per-view track id (>= 0), stable through occlusions
 box_x0_px ...   float32 (box_x0/y0/x1/y1_px)         person box (x0, y0, x1, y1), px in the distorted image
 score           float32                              detector score in (0, 1]; 0 = no detection: the person was
-                                                     hidden and the box is the tracker's prediction
+                                                     hidden and the box is the tracker's prediction or the
+                                                     interpolation between his detections around the gap
 mask_rle        string (nullable)                    COCO RLE of the person's mask when a segmenter ran; null here
 ==============  ===================================  ==============================================================
 
-One row per confirmed track and frame in which it was detected or, for up to ``tracking.tracker.max_coast_frames``,
-carried while hidden behind another person (score 0; no rows for tracks that are simply lost). Metadata:
+One row per confirmed track and frame in which it was detected or hidden behind another person (score 0):
+interpolated across gaps of up to ``tracking.max_gap_frames`` between two detections, else carried on the
+tracker's prediction for up to ``tracking.tracker.max_coast_frames`` (no rows for tracks that are simply lost).
+Metadata:
 ``bout``, ``camera``, ``fps``, ``frame_offset``, ``n_frames`` (video frames read), ``bad_frames`` (list of
 undecodable frame indices), ``detector`` (model path).
 """
