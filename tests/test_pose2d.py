@@ -157,6 +157,35 @@ def test_batched_in_place_crops_match_the_per_crop_path_with_and_without_overlap
             np.testing.assert_allclose(xy, expected[(int(f), int(t))], atol=1e-3)
 
 
+
+def test_a_hidden_boxers_box_gets_its_confidences_scaled(small_bout):
+    """Rows without a detection (tracks score 0) keep their box and keypoints, with confidences scaled by
+    ``hidden_confidence`` (0 by default: the crop shows the boxer in front)."""
+    from ringcap.io.video import iter_frames
+    from ringcap.pose2d import pose_frames
+    from ringcap.track import Tracks
+
+    _, tracks = _gt_tracks(small_bout, "cam02")
+    keep = tracks.frame < 6
+    score = np.where(tracks.track_id[keep] == 1, 0.0, 0.9).astype(np.float32)
+    tracks = Tracks("cam02", tracks.frame[keep], tracks.frame[keep], tracks.track_id[keep], tracks.box[keep], score)
+    frames = list(iter_frames(small_bout / "videos" / "cam02.mp4", "cam02", frames=set(range(6))))
+    full = pose_frames(frames, tracks, PoseSettings(threads=1, hidden_confidence=1.0))
+    hidden = pose_frames(frames, tracks, PoseSettings(threads=1))
+    half = pose_frames(frames, tracks, PoseSettings(threads=1, hidden_confidence=0.5))
+    one = hidden.track_id == 1
+    assert one.any() and (~one).any() and (full.confidence[one] > 0).any()
+    np.testing.assert_array_equal(hidden.xy, full.xy)
+    assert (hidden.confidence[one] == 0).all()
+    np.testing.assert_allclose(hidden.confidence[~one], full.confidence[~one])
+    np.testing.assert_allclose(half.confidence[one], 0.5 * full.confidence[one], rtol=1e-6)
+    # Their zero-confidence keypoints are no prediction for PCK: only person 0's poses are scored.
+    gt, _ = _gt_tracks(small_bout, "cam02")
+    matched = pose_metrics(full, gt, "cam02")["matched_fraction"]
+    assert matched > 0 and pose_metrics(hidden, gt, "cam02")["matched_fraction"] == pytest.approx(0.5 * matched)
+    with pytest.raises(ConfigError, match="hidden_confidence"):
+        PoseSettings(hidden_confidence=1.5)
+
 @pytest.mark.slow
 def test_vitpose_b_architecture_exports_and_runs_through_the_contract(tmp_path):
     torch.manual_seed(0)

@@ -607,6 +607,13 @@ properties:
         description: onnxruntime intra-op threads, threads (0 = all cores).
         type: integer
         default: 0
+      hidden_confidence:
+        description: Scale of the keypoint confidences of a hidden boxer's box (a tracks row with score 0, carried
+          or interpolated), whose crop shows mostly the boxer in front (0 = triangulation ignores them), fraction.
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.0
   qa:
     type: object
     default: {}

@@ -34,6 +34,9 @@ class PoseSettings:
     batch_size: int = 32  # crops per InferenceSession.run
     providers: tuple[str, ...] = ("CUDAExecutionProvider", "CPUExecutionProvider")
     threads: int = 0  # onnxruntime intra-op threads; 0 = all cores
+    # Keypoint confidences of a hidden boxer's box (tracks score 0: carried or interpolated, no detection) are scaled
+    # by this: his crop shows mostly the boxer in front of him, whose joints the model then reports.
+    hidden_confidence: float = 0.0
 
     def __post_init__(self) -> None:
         self.validate()
@@ -45,6 +48,8 @@ class PoseSettings:
             raise ConfigError(f"pose2d.blur_kernel must be an odd positive number, got {self.blur_kernel}")
         if self.batch_size < 1 or self.padding <= 0:
             raise ConfigError("pose2d.batch_size must be >= 1 and padding > 0")
+        if not 0 <= self.hidden_confidence <= 1:
+            raise ConfigError(f"pose2d.hidden_confidence must lie in [0, 1], got {self.hidden_confidence}")
 
 
 class PoseEstimator:

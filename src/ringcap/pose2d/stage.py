@@ -57,6 +57,7 @@ def pose_frames(frames: Iterable[tuple[int, np.ndarray | None]], tracks: Tracks,
     def collect() -> None:
         for future, idx in in_flight:
             xy, conf = future.result()
+            conf = conf * np.where(tracks.score[idx] > 0, 1.0, settings.hidden_confidence)[:, None].astype(np.float32)
             parts.append(Keypoints2D(tracks.frame[idx] + frame_offset, np.full(len(idx), tracks.camera),
                                      tracks.track_id[idx], xy, conf, tracks.box[idx]))
         in_flight.clear()
@@ -124,7 +125,8 @@ def _done(value: Any) -> Future:
 def pose_metrics(kp: Keypoints2D, gt_keypoints: pa.Table | None, camera: str, frame_offset: int = 0
                  ) -> dict[str, Any]:
     """``pck05``, ``pck10`` over visible truth keypoints of persons matched (box IoU >= 0.5, per frame) to a
-    detection, ``matched_fraction`` of truth persons with a detection, ``mean_confidence``."""
+    detection, ``matched_fraction`` of truth persons with a detection, ``mean_confidence``. A keypoint of
+    confidence 0 (a hidden boxer's, see ``PoseSettings.hidden_confidence``) is no prediction: PCK leaves it out."""
     out: dict[str, Any] = {"detections": len(kp),
                            "mean_confidence": float(kp.confidence.mean()) if len(kp) else float("nan")}
     if gt_keypoints is None:
@@ -150,7 +152,7 @@ def pose_metrics(kp: Keypoints2D, gt_keypoints: pa.Table | None, camera: str, fr
         rows, cols = linear_sum_assignment(-iou)
         for r, c in zip(rows, cols):
             if iou[r, c] >= 0.5:
-                pred[gi[r]] = kp.xy[pi[c]]
+                pred[gi[r]] = np.where(kp.confidence[pi[c]][:, None] > 0, kp.xy[pi[c]], np.nan)
     height = g_box[:, 3] - g_box[:, 1]
     evaluable = has_box & g_vis.any(axis=1)
     out["pck05"] = pck(pred[evaluable], g_xy[evaluable], g_vis[evaluable], height[evaluable], 0.05)
