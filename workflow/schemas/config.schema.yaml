@@ -944,7 +944,7 @@ properties:
           residual_force_max_frac:
             description: Bound of each component of the weak root residual force (world frame), as a fraction of body weight.
             type: number
-            default: 0.5
+            default: 0.3
           residual_torque_max_nm:
             description: Bound of each component of the root residual torque, N m.
             type: number

@@ -26,7 +26,7 @@ class HumanoidSettings:
     kp_wrists_nm_rad: float = 40.0
     damping_ratio: float = 1.0
     friction: float = 1.0
-    residual_force_max_frac: float = 0.5  # bound of each root residual force component, fraction of body weight
+    residual_force_max_frac: float = 0.3  # bound of each root residual force component, fraction of body weight
     residual_torque_max_nm: float = 250.0
     # 300 Hz with the stiffest stable contact (2 steps): landings no longer sink the feet (floor penetration 0 on
     # the demo bouts and an 8 s bout, from up to 9 mm at 150 Hz), better tracking, at ~0.7x the speed.
