@@ -144,6 +144,8 @@ def test_batched_in_place_crops_match_the_per_crop_path_with_and_without_overlap
     inline = pose_frames(frames, tracks, settings)
     overlapped = pose_frames(frames, tracks, settings, overlap=True)
     est = PoseEstimator(settings)
+    reused = pose_frames(frames, tracks, settings, estimator=est)  # an open session, as the benchmark passes
+    np.testing.assert_array_equal(reused.xy, inline.xy)
     expected = {}
     for index, image in frames:
         sel = np.flatnonzero(tracks.frame == index)

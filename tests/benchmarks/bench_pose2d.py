@@ -1,7 +1,7 @@
 """Throughput of the top-down 2D pose stage: crops/s of the demo model and of ViTPose-B (random weights), and the
 stage's end-to-end throughput over bare ``InferenceSession.run`` on the same batches (prints figures).
 
-Run: ``.venv/bin/python tests/benchmarks/bench_pose2d.py BOUT_DIR [--threads 2] [--frames 48] [--batch 16]``
+Run: ``.venv/bin/python tests/benchmarks/bench_pose2d.py BOUT_DIR [--threads 2] [--frames 240] [--batch 16]``
 where BOUT_DIR is a synthetic bout (``ringcap.synth`` output; its truth boxes stand in for the tracker's).
 
 Per model, the same crops in the same batches of ``--batch``:
@@ -13,7 +13,9 @@ Per model, the same crops in the same batches of ``--batch``:
   worker thread while the next batch is cropped);
 - stage + video (demo model only): :func:`ringcap.pose2d.pose_camera` on the camera's mp4, decoding included, over
   the bare time.
-Each timing is the median of ``--repeats`` runs after a warm-up run.
+Each stage timing is paired with a bare run just before it; the figures are medians over ``--repeats`` pairs (the
+ratio the median of the paired ratios), after a warm-up of each. The stage reuses one open session, as it does over
+a camera's thousands of crops.
 """
 
 from __future__ import annotations
@@ -38,14 +40,18 @@ from ringcap.track import Tracks  # noqa: E402
 from ringcap.track.stage import gt_boxes  # noqa: E402
 
 
-def median_time(fn, repeats: int) -> float:
+def timed(fn) -> float:
+    t0 = time.perf_counter()
     fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+    return time.perf_counter() - t0
+
+
+def paired(bare, stage, repeats: int) -> tuple[float, float, float]:
+    """Median bare time, median stage time and median of the paired ratios bare/stage, s: each stage run is timed
+    right after a bare run (after one warm-up of each), so the ratio does not drift with the machine's load."""
+    bare(), stage()
+    pairs = np.array([(timed(bare), timed(stage)) for _ in range(repeats)])
+    return float(np.median(pairs[:, 0])), float(np.median(pairs[:, 1])), float(np.median(pairs[:, 0] / pairs[:, 1]))
 
 
 def load(bout: Path, camera: str, n_frames: int) -> tuple[list[np.ndarray], list[np.ndarray], Tracks]:
@@ -60,7 +66,8 @@ def load(bout: Path, camera: str, n_frames: int) -> tuple[list[np.ndarray], list
     return frames, boxes, tracks
 
 
-def bench_model(name: str, settings: PoseSettings, frames, boxes, batch: int, repeats: int) -> float:
+def bench_model(name: str, settings: PoseSettings, frames, boxes, batch: int, repeats: int):
+    """Prints bare and sequential-stage crops/s of one model -> (the estimator, the bare run on the same batches)."""
     est = PoseEstimator(settings)
     blob = np.concatenate([est.blob_of(img, b)[0] for img, b in zip(frames, boxes)])
     n = len(blob)
@@ -75,20 +82,20 @@ def bench_model(name: str, settings: PoseSettings, frames, boxes, batch: int, re
             parts = [est.blob_of(img, b) for img, b in zip(frames[i:i + per_frame], boxes[i:i + per_frame])]
             est.infer(*(np.concatenate(x) for x in zip(*parts)))
 
-    t_bare, t_stage = median_time(bare, repeats), median_time(stage, repeats)
+    t_bare, t_stage, ratio = paired(bare, stage, repeats)
     print(f"{name:28s} {n:5d} crops  bare run {n / t_bare:8.1f} crops/s  stage {n / t_stage:8.1f} crops/s  "
-          f"stage/bare {t_bare / t_stage:.3f} (sequential)")
-    return t_bare
+          f"stage/bare {ratio:.3f} (sequential)")
+    return est, bare
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("bout", type=Path)
     parser.add_argument("--camera", default="cam01")
-    parser.add_argument("--frames", type=int, default=48)
+    parser.add_argument("--frames", type=int, default=240)
     parser.add_argument("--batch", type=int, default=16)
     parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--skip-vitpose", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -96,26 +103,29 @@ def main() -> None:
     print(f"{len(frames)} frames of {args.bout.name}/{args.camera}, batch {args.batch}, {args.threads} threads, "
           f"CPU ({os.cpu_count()} cores visible)")
     demo = PoseSettings(threads=args.threads, batch_size=args.batch)
-    t_bare = bench_model("demo (ringcap_pose.onnx)", demo, frames, boxes, args.batch, args.repeats)
+    est, bare = bench_model("demo (ringcap_pose.onnx)", demo, frames, boxes, args.batch, args.repeats)
     in_memory = list(enumerate(frames))
     for overlap, how in ((False, "as the stage runs: crops into one batch buffer, model inline"),
                          (True, "overlap=True: model in a worker thread while the next batch is cropped")):
-        t_stage = median_time(lambda: pose_frames(in_memory, tracks, demo, overlap=overlap), args.repeats)
+        # One open session, as the stage has over a camera's thousands of crops.
+        _, t_stage, ratio = paired(bare, lambda: pose_frames(in_memory, tracks, demo, overlap=overlap, estimator=est),
+                                   args.repeats)
         print(f"{'demo, pose_frames (memory)':28s} {len(tracks):5d} crops  stage    {len(tracks) / t_stage:8.1f} "
-              f"crops/s  stage/bare {t_bare / t_stage:.3f} ({how})")
+              f"crops/s  stage/bare {ratio:.3f} ({how})")
     video = args.bout / "videos" / f"{args.camera}.mp4"
-    t_video = median_time(lambda: pose_camera(video, tracks, demo, n_frames=args.frames), args.repeats)
+    _, t_video, ratio = paired(bare, lambda: pose_camera(video, tracks, demo, n_frames=args.frames, estimator=est),
+                               args.repeats)
     print(f"{'demo, pose_camera + video':28s} {len(tracks):5d} crops  end to end {len(tracks) / t_video:8.1f} crops/s"
-          f"  end-to-end/bare {t_bare / t_video:.3f} (decoding included)")
+          f"  end-to-end/bare {ratio:.3f} (decoding included)")
     if not args.skip_vitpose:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "vitpose_b_random.onnx"
             torch.manual_seed(0)
             export_onnx(ViTPose(), torch.zeros(1, 3, 256, 192), path, "heatmaps")
-            vit_frames = frames[: max(2, args.frames // 8)]
+            vit_frames = frames[:6]  # 12 crops: ViTPose-B takes ~0.3-0.5 s per crop here
             bench_model("ViTPose-B (random weights)", PoseSettings(model=str(path), threads=args.threads,
                                                                    batch_size=args.batch),
-                        vit_frames, boxes[: len(vit_frames)], args.batch, max(1, args.repeats - 1))
+                        vit_frames, boxes[: len(vit_frames)], args.batch, min(3, args.repeats))
 
 
 if __name__ == "__main__":

@@ -24,20 +24,21 @@ FRAMES_PER_BATCH = 8  # frames whose crops go to the model together (with 2 boxe
 
 
 def pose_camera(video: str | os.PathLike[str], tracks: Tracks, settings: PoseSettings, *, frame_offset: int = 0,
-                n_frames: int | None = None, max_bad_frames: int = 10, bout: str | None = None
-                ) -> Keypoints2D:
+                n_frames: int | None = None, max_bad_frames: int = 10, bout: str | None = None,
+                estimator: PoseEstimator | None = None) -> Keypoints2D:
     """Top-down pose of every tracked box of one camera's video -> Keypoints2D (frames on the bout timeline: video
     frame + offset); frames that do not decode keep no rows (see :func:`pose_frames`)."""
     last = int(tracks.frame.max()) + 1 if len(tracks) else 0
     frames = video_frames(video, tracks.camera, min(n_frames or last, last), max_bad_frames)
     try:
-        return pose_frames(frames, tracks, settings, frame_offset=frame_offset)
+        return pose_frames(frames, tracks, settings, frame_offset=frame_offset, estimator=estimator)
     except VideoError as exc:
         raise StageError(str(exc), bout=bout, camera=tracks.camera) from exc
 
 
 def pose_frames(frames: Iterable[tuple[int, np.ndarray | None]], tracks: Tracks, settings: PoseSettings, *,
-                frame_offset: int = 0, overlap: bool = False) -> Keypoints2D:
+                frame_offset: int = 0, overlap: bool = False, estimator: PoseEstimator | None = None
+                ) -> Keypoints2D:
     """Top-down pose of every tracked box in ``frames`` ((video frame, (H, W, 3) uint8 BGR or None) in order)
     -> Keypoints2D.
 
@@ -45,8 +46,9 @@ def pose_frames(frames: Iterable[tuple[int, np.ndarray | None]], tracks: Tracks,
     arrays, no concatenation) and go to the model in one call. ``overlap`` runs the model in a worker thread on one
     batch while this thread crops the next (two buffers, one batch in flight; onnxruntime and OpenCV release the
     GIL): it pays only where onnxruntime's threads leave a core free, and costs where they use every core.
+    ``estimator`` reuses an open session of these settings (a new session's first runs are slow).
     """
-    estimator = PoseEstimator(settings)
+    estimator = estimator or PoseEstimator(settings)
     order = np.argsort(tracks.frame, kind="stable")
     frames_sorted = tracks.frame[order]
     wanted = set(int(f) for f in np.unique(tracks.frame))
