@@ -122,7 +122,8 @@ TABLES: dict[str, TableSpec] = {spec.kind: spec for spec in (
          "track_id": ColumnDoc("", "per-view track id; -1 = unknown (no tracker ran)"),
          "x_px": ColumnDoc("px", "distorted image x of each COCO17 joint; NaN where missing"),
          "y_px": ColumnDoc("px", "distorted image y of each COCO17 joint; NaN where missing"),
-         "confidence": ColumnDoc("0..1", "detector confidence of each joint; 0 where missing"), **_BOX},
+         "confidence": ColumnDoc("0..1", "detector confidence of each joint; 0 where missing or hidden (a box "
+                                 "behind another person)"), **_BOX},
         STAGE_METADATA + ("joint_names", "image_coordinates", "source"), {"joint_names": list(COCO17)}),
     TableSpec(
         "association", "cross-view association", "one bout x camera set", ASSOCIATION_SCHEMA,
