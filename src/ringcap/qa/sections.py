@@ -101,7 +101,9 @@ def tracking_section(data: BoutData, settings: QASettings) -> Section | None:
         figures = []
         for f in frames.tolist():
             rows = np.flatnonzero((kp.camera == cam) & (kp.frame == f))
-            image = draw_tracked(images[f], kp.box[rows], kp.track_id[rows], kp.xy[rows], settings.overlay_width_px)
+            # A hidden boxer's keypoints (confidence 0) are the front boxer's: his box and id are drawn, no skeleton.
+            xy = np.where(kp.confidence[rows][..., None] > 0, kp.xy[rows], np.nan)
+            image = draw_tracked(images[f], kp.box[rows], kp.track_id[rows], xy, settings.overlay_width_px)
             ids = ", ".join(str(t) for t in sorted(set(kp.track_id[rows].tolist()))) or "none"
             figures.append(f"<figure><img alt='{_esc(cam)} frame {f} tracks' src='"
                            f"{jpeg_data_uri(image, settings.jpeg_quality)}'><figcaption>{_esc(cam)}, frame {f}: "
