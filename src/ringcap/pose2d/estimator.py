@@ -93,6 +93,8 @@ class PoseEstimator:
                 raise StageError(f"pose model {self.settings.model!r} returned shape {out.shape}, "
                                  "expected (B, 17, h, w) COCO17 heatmaps")
             outs.append(out)
+        if len(outs) == 1:
+            return outs[0]  # one chunk (the stage's usual batch): no 3 MB copy
         return np.concatenate(outs) if outs else np.zeros((0, 17) + tuple(s // 4 for s in self.input_hw),
                                                             np.float32)
 
