@@ -126,7 +126,7 @@ def test_demo_model_on_true_boxes_reaches_pck_and_puts_rows_on_the_bout_timeline
     assert metrics["pck10"] >= 0.95 and metrics["pck05"] >= 0.85, metrics  # the targets
 
 
-def test_batched_in_place_crops_match_the_per_crop_path_with_and_without_overlap(small_bout):
+def test_batched_in_place_crops_match_the_per_crop_path_with_and_without_overlap(small_bout, monkeypatch):
     from ringcap.io.video import iter_frames
     from ringcap.pose2d import pose_frames
     from ringcap.track import Tracks
@@ -144,7 +144,10 @@ def test_batched_in_place_crops_match_the_per_crop_path_with_and_without_overlap
     inline = pose_frames(frames, tracks, settings)
     overlapped = pose_frames(frames, tracks, settings, overlap=True)
     est = PoseEstimator(settings)
-    reused = pose_frames(frames, tracks, settings, estimator=est)  # an open session, as the benchmark passes
+    # An open session passed in is used as it is: no second session is opened.
+    with monkeypatch.context() as patch:
+        patch.setattr("ringcap.pose2d.stage.PoseEstimator", None)
+        reused = pose_frames(frames, tracks, settings, estimator=est)
     np.testing.assert_array_equal(reused.xy, inline.xy)
     expected = {}
     for index, image in frames:
@@ -157,7 +160,6 @@ def test_batched_in_place_crops_match_the_per_crop_path_with_and_without_overlap
     for kp in (inline, overlapped):
         for f, t, xy in zip(kp.frame, kp.track_id, kp.xy):
             np.testing.assert_allclose(xy, expected[(int(f), int(t))], atol=1e-3)
-
 
 
 def test_a_hidden_boxers_box_gets_its_confidences_scaled(small_bout):
@@ -187,6 +189,7 @@ def test_a_hidden_boxers_box_gets_its_confidences_scaled(small_bout):
     assert matched > 0 and pose_metrics(hidden, gt, "cam02")["matched_fraction"] == pytest.approx(0.5 * matched)
     with pytest.raises(ConfigError, match="hidden_confidence"):
         PoseSettings(hidden_confidence=1.5)
+
 
 @pytest.mark.slow
 def test_vitpose_b_architecture_exports_and_runs_through_the_contract(tmp_path):

@@ -25,6 +25,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
+from typing import Callable
 
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
@@ -66,7 +67,8 @@ def load(bout: Path, camera: str, n_frames: int) -> tuple[list[np.ndarray], list
     return frames, boxes, tracks
 
 
-def bench_model(name: str, settings: PoseSettings, frames, boxes, batch: int, repeats: int):
+def bench_model(name: str, settings: PoseSettings, frames, boxes, batch: int, repeats: int
+                ) -> tuple[PoseEstimator, Callable[[], None]]:
     """Prints bare and sequential-stage crops/s of one model -> (the estimator, the bare run on the same batches)."""
     est = PoseEstimator(settings)
     blob = np.concatenate([est.blob_of(img, b)[0] for img, b in zip(frames, boxes)])

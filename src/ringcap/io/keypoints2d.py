@@ -13,7 +13,8 @@ camera          dictionary<int32, string>            camera name (``Rig`` name)
 track_id        int32                                per-view track id; -1 = unknown (no tracker ran)
 x_px            fixed_size_list<float32>[17]         distorted image x per COCO17 joint, px; NaN where missing
 y_px            fixed_size_list<float32>[17]         distorted image y per COCO17 joint, px; NaN where missing
-confidence      fixed_size_list<float32>[17]         detector confidence per joint in [0, 1]; 0 where missing
+confidence      fixed_size_list<float32>[17]         detector confidence per joint in [0, 1]; 0 where missing or
+                                                     hidden (a box behind another person)
 box_x0_px ...   float32 (box_x0/y0/x1/y1_px)         person box (x0, y0, x1, y1), px
 ==============  ===================================  ==============================================================
 
@@ -105,6 +106,12 @@ class Keypoints2D:
     def frames(self) -> np.ndarray:
         """(F,) int64 sorted unique frame indices present."""
         return np.unique(self.frame)
+
+    @property
+    def predicted_xy(self) -> np.ndarray:
+        """(N, 17, 2) px: ``xy`` with NaN where the confidence is 0 (no prediction: missing, or a hidden person's
+        joint, which his crop shows of the person in front)."""
+        return np.where(self.confidence[..., None] > 0, self.xy, np.nan)
 
     def select(self, mask: np.ndarray) -> "Keypoints2D":
         """Rows where the (N,) bool ``mask`` is true, or rows at the given integer indices (in that order)."""

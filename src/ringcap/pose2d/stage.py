@@ -48,7 +48,7 @@ def pose_frames(frames: Iterable[tuple[int, np.ndarray | None]], tracks: Tracks,
     GIL): it pays only where onnxruntime's threads leave a core free, and costs where they use every core.
     ``estimator`` reuses an open session of these settings (a new session's first runs are slow).
     """
-    estimator = estimator or PoseEstimator(settings)
+    estimator = estimator if estimator is not None else PoseEstimator(settings)
     order = np.argsort(tracks.frame, kind="stable")
     frames_sorted = tracks.frame[order]
     wanted = set(int(f) for f in np.unique(tracks.frame))
@@ -144,6 +144,7 @@ def pose_metrics(kp: Keypoints2D, gt_keypoints: pa.Table | None, camera: str, fr
                       ("box_x0_px", "box_y0_px", "box_x1_px", "box_y1_px")], axis=1).astype(np.float64)
 
     pred = np.full(g_xy.shape, np.nan)
+    kp_xy = kp.predicted_xy
     has_box = np.isfinite(g_box).all(axis=1)
     for f in np.unique(g_frame[has_box]):
         gi = np.nonzero((g_frame == f) & has_box)[0]
@@ -154,7 +155,7 @@ def pose_metrics(kp: Keypoints2D, gt_keypoints: pa.Table | None, camera: str, fr
         rows, cols = linear_sum_assignment(-iou)
         for r, c in zip(rows, cols):
             if iou[r, c] >= 0.5:
-                pred[gi[r]] = np.where(kp.confidence[pi[c]][:, None] > 0, kp.xy[pi[c]], np.nan)
+                pred[gi[r]] = kp_xy[pi[c]]
     height = g_box[:, 3] - g_box[:, 1]
     evaluable = has_box & g_vis.any(axis=1)
     out["pck05"] = pck(pred[evaluable], g_xy[evaluable], g_vis[evaluable], height[evaluable], 0.05)

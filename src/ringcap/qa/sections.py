@@ -63,12 +63,13 @@ def overlay_section(data: BoutData, settings: QASettings) -> Section | None:
     if data.association is not None:
         person_of_row = dict(zip(data.association.row.tolist(), data.association.person_id.tolist()))
     joint_index = {int(f): i for i, f in enumerate(data.joints.frame)} if data.joints is not None else {}
+    detected_xy = data.keypoints.predicted_xy if data.keypoints is not None else None
 
     def draw(cam, f, image):
         detections = []
         if data.keypoints is not None:
             rows = np.flatnonzero((data.keypoints.camera == cam.name) & (data.keypoints.frame == f))
-            detections = [Skeleton2D(person_of_row.get(int(r), -1), data.keypoints.xy[r]) for r in rows]
+            detections = [Skeleton2D(person_of_row.get(int(r), -1), detected_xy[r]) for r in rows]
         reprojections = []
         if f in joint_index:
             reprojections = reproject(cam, data.joints.person_id, data.joints.points[joint_index[f]])
@@ -91,6 +92,7 @@ def tracking_section(data: BoutData, settings: QASettings) -> Section | None:
     if data.keypoints is None or "track" not in data.metrics.get("stages", {}) or settings.overlay_frames == 0:
         return None
     kp = data.keypoints
+    xy = kp.predicted_xy
     frames = choose_frames(kp.frame, settings.overlay_frames)
     cameras = data.rig.names if data.rig is not None else tuple(kp.cameras)
     strips = []
@@ -102,8 +104,7 @@ def tracking_section(data: BoutData, settings: QASettings) -> Section | None:
         for f in frames.tolist():
             rows = np.flatnonzero((kp.camera == cam) & (kp.frame == f))
             # A hidden boxer's keypoints (confidence 0) are the front boxer's: his box and id are drawn, no skeleton.
-            xy = np.where(kp.confidence[rows][..., None] > 0, kp.xy[rows], np.nan)
-            image = draw_tracked(images[f], kp.box[rows], kp.track_id[rows], xy, settings.overlay_width_px)
+            image = draw_tracked(images[f], kp.box[rows], kp.track_id[rows], xy[rows], settings.overlay_width_px)
             ids = ", ".join(str(t) for t in sorted(set(kp.track_id[rows].tolist()))) or "none"
             figures.append(f"<figure><img alt='{_esc(cam)} frame {f} tracks' src='"
                            f"{jpeg_data_uri(image, settings.jpeg_quality)}'><figcaption>{_esc(cam)}, frame {f}: "

@@ -26,31 +26,29 @@ def fill_hidden_gaps(frame: np.ndarray, track_id: np.ndarray, box: np.ndarray, s
     box = np.asarray(box, np.float64).reshape(-1, 4)
     score = np.asarray(score, np.float64)
     detected = score > 0
+    det_order = np.flatnonzero(detected)[np.argsort(frame[detected], kind="stable")]
+    det_frame = frame[det_order]  # all detections, by frame: the boxes a hidden person may lie behind
     keep = np.ones(len(frame), bool)
     new_frame, new_id, new_box = [], [], []
-    det_frames = frame[detected]
-    det_order = np.argsort(det_frames, kind="stable")
-    det_sorted = det_frames[det_order]
-    det_boxes = box[detected][det_order]
     for k in np.unique(track_id):
-        own = np.nonzero(detected & (track_id == k))[0]
-        own = own[np.argsort(frame[own], kind="stable")]
-        for a, b in zip(own[:-1], own[1:]):
-            fa, fb = frame[a], frame[b]
-            if not 1 < fb - fa <= max_gap_frames:
-                continue
-            keep[(track_id == k) & ~detected & (frame > fa) & (frame < fb)] = False
-            for f in range(fa + 1, fb):
-                u = (f - fa) / (fb - fa)
-                guess = (1 - u) * box[a] + u * box[b]
-                others = det_boxes[np.searchsorted(det_sorted, f, "left"):np.searchsorted(det_sorted, f, "right")]
-                if len(others) and float(box_coverage(guess[None], others).max()) >= hidden_ioa:
-                    new_frame.append(f)
-                    new_id.append(k)
-                    new_box.append(guess)
-    out_frame = np.concatenate([frame[keep], np.asarray(new_frame, np.int64)])
-    out_id = np.concatenate([track_id[keep], np.asarray(new_id, np.int64)])
-    out_box = np.concatenate([box[keep], np.asarray(new_box, np.float64).reshape(-1, 4)])
-    out_score = np.concatenate([score[keep], np.zeros(len(new_frame))])
+        own = det_order[track_id[det_order] == k]  # this track's detections, by frame
+        ends = np.flatnonzero((np.diff(frame[own]) > 1) & (np.diff(frame[own]) <= max_gap_frames))
+        carried = np.flatnonzero((track_id == k) & ~detected)
+        in_gap = np.searchsorted(frame[own], frame[carried])  # index of the detection after each carried row
+        keep[carried[np.isin(in_gap - 1, ends)]] = False
+        for a, b in zip(own[ends], own[ends + 1]):
+            f = np.arange(frame[a] + 1, frame[b])
+            u = ((f - frame[a]) / (frame[b] - frame[a]))[:, None]
+            guess = (1 - u) * box[a] + u * box[b]  # (G, 4)
+            others = det_order[np.searchsorted(det_frame, f[0], "left"):np.searchsorted(det_frame, f[-1], "right")]
+            inside = np.where(frame[others][None] == f[:, None], box_coverage(guess, box[others]), 0.0)  # (G, M)
+            hidden = inside.max(axis=1, initial=0.0) >= hidden_ioa
+            new_frame.append(f[hidden])
+            new_id.append(np.full(int(hidden.sum()), k))
+            new_box.append(guess[hidden])
+    out_frame = np.concatenate([frame[keep], *new_frame])
+    out_id = np.concatenate([track_id[keep], *new_id])
+    out_box = np.concatenate([box[keep], *new_box]).reshape(-1, 4)
+    out_score = np.concatenate([score[keep], np.zeros(len(out_frame) - int(keep.sum()))])
     order = np.lexsort((out_id, out_frame))
     return out_frame[order], out_id[order], out_box[order], out_score[order]
