@@ -24,10 +24,14 @@ test: setup lint
 test-fast: setup
 	$(VENV)/bin/python -m pytest -q -m "not slow"
 
+## Lint the workflow (snakemake --lint), then src/ with ruff and mypy (their settings: pyproject.toml).
 lint: setup
 	$(VENV)/bin/snakemake --lint
+	$(VENV)/bin/ruff check src
+	$(VENV)/bin/mypy
 
-## Benchmarks print figures (they are not tests); they need the peers in envs/bench.txt.
+## Benchmarks print figures (they are not tests); they need the peers in envs/bench.txt. Each runs with its small
+## defaults (minutes in all on 2 cores); the scripts' docstrings give the arguments of the README's figures.
 bench: setup
 	$(VENV)/bin/pip install -q --no-deps -r envs/bench.txt
 	@for b in tests/benchmarks/bench_*.py; do echo "== $$b"; $(VENV)/bin/python $$b || exit 1; done

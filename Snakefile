@@ -18,8 +18,10 @@ include: "workflow/rules/synth.smk"
 include: "workflow/rules/ingest.smk"
 include: "workflow/rules/keypoints2d.smk"
 include: "workflow/rules/pose2d.smk"
+include: "workflow/rules/checks2d.smk"  # the 2D checks, beside association
 include: "workflow/rules/reconstruct.smk"
 include: "workflow/rules/fit.smk"
+include: "workflow/rules/ground.smk"
 include: "workflow/rules/physics.smk"
 include: "workflow/rules/qa.smk"
 include: "workflow/rules/export.smk"  # after the stages whose tables it exports
@@ -28,5 +30,6 @@ include: "workflow/rules/export.smk"  # after the stages whose tables it exports
 rule all:
     input:
         expand("results/qa/{pair[0]}/{pair[1]}/index.html", pair=bout_camsets()),
-        expand("results/dataset/bout={pair[0]}/camset={pair[1]}", pair=EXPORT_PAIRS),
+        expand("results/export/{pair[0]}/{pair[1]}", pair=EXPORT_PAIRS),
+        DATASET_FILES,  # exactly the tables each pair has (export.smk DATASET_TABLES)
     default_target: True

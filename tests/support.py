@@ -95,7 +95,10 @@ def synthetic_bout_row(bout_dir: Path, bout_id: str, camera_sets: str = "") -> d
     return {"bout_id": bout_id, "source2d": "ground_truth", "cameras": cameras,
             "videos": f"{bout_dir}/videos/{{camera}}.mp4", "calibration": f"{bout_dir}/calibration.toml",
             "calibration_format": "toml", "fps": str(manifest["fps"]), "frame_offsets": "", "n_boxers": "2",
-            "ground_truth": f"{bout_dir}/ground_truth", "camera_sets": camera_sets}
+            "ground_truth": f"{bout_dir}/ground_truth", "camera_sets": camera_sets,
+            # The synthetic floor (z = 0) given: the ground stage cannot fit one to a test bout's few standing feet
+            # (the estimate from the feet is tests/test_ground.py's, and the demo's).
+            "floor": "z=0"}
 
 
 def write_coco_keypoints_from_ground_truth(bout_dir: Path, out_dir: Path, hide: dict[str, set[int]] | None = None,

@@ -356,3 +356,118 @@ def test_demo_qca_views_agree_with_each_other(demo_rig: Rig) -> None:
             if i != j:
                 assert demo_rig.epipolar_distance(a, b, pixels[i], pixels[j]) < 1e-6
                 assert demo_rig.epipolar_distance(a, b, pixels[i], pixels[j] + [0.0, 25.0]) > 1.0
+
+
+# Two cameras of data/shelf/calibration.json as the 4D Association repository ships it (flat K, flat RT, imgSize).
+FOUR_D_ASSOCIATION_SHELF = """{
+ "0": {"K": [1.0635121e+03, 0.0, 5.1173825e+02, 0.0, 1.0718636e+03, 3.5008829e+02, 0.0, 0.0, 1.0],
+       "RT": [0.65097713, -0.7587173, 0.02402735, -0.5942785, -0.01886197, -0.04781039, -0.99867845, 0.9719739,
+              0.758863, 0.649664, -0.045434, 2.624511],
+       "imgSize": [1032, 776]},
+ "1": {"K": [1.0976978e+03, 0.0, 5.2165216e+02, 0.0, 1.0866685e+03, 3.7658707e+02, 0.0, 0.0, 1.0],
+       "RT": [-0.01677109, -0.9998355, 0.00692612, 0.24584039, -0.02943505, -0.00643066, -0.99954623, 0.862727,
+              0.999426, -0.016967, -0.029322, 3.543943],
+       "imgSize": [1032, 776]}
+}"""
+
+
+def test_4d_association_shelf_calibration_reads(tmp_path: Path) -> None:
+    path = tmp_path / "calibration.json"  # the repository's name: no benchmark in it, the layout decides
+    path.write_text(FOUR_D_ASSOCIATION_SHELF)
+    assert detect_format(path) == "shelf_json"
+    rig = read_calibration(path)
+    assert rig.names == ("0", "1")
+    doc = json.loads(FOUR_D_ASSOCIATION_SHELF)
+    for cam in rig:
+        Rt = np.array(doc[cam.name]["RT"]).reshape(3, 4)
+        assert cam.image_size == (1032, 776)
+        assert np.array_equal(cam.K, np.array(doc[cam.name]["K"]).reshape(3, 3))
+        assert np.array_equal(cam.R, Rt[:, :3]) and np.array_equal(cam.t, Rt[:, 3])  # metres: t is a few m
+        assert cam.dist.size == 0 or not np.any(cam.dist)
+    # read as metres, the cameras stand 0.5-2 m up, 2-4 m from the shelf, and all see the world origin in their image
+    assert all(0.5 < c.center[2] < 2.0 and 2.0 < np.linalg.norm(c.center[:2]) < 4.0 for c in rig)
+    uv = rig.project(np.zeros((1, 3)))[:, 0]  # (C, 2) px
+    assert np.all((uv > 0) & (uv < [1032, 776]))
+
+
+def test_4d_association_serialized_layout_reads(tmp_path: Path) -> None:
+    """What 4D Association's SerializeCameras writes: flat K and R (or a Rodrigues R), T the translation."""
+    rig = ring_rig()
+    doc = {}
+    for i, c in enumerate(rig):
+        R = c.R.reshape(-1).tolist() if i % 2 == 0 else c.rvec.tolist()
+        doc[c.name] = {"K": c.K.reshape(-1).tolist(), "R": R, "T": c.t.tolist(), "imgSize": list(c.image_size),
+                       "distCoeff": c.dist.tolist(), "rectifyAlpha": 0.0}
+    path = tmp_path / "serialized.json"
+    path.write_text(json.dumps(doc))
+    assert read_calibration(path).allclose(rig, atol=1e-9)
+
+
+def test_unknown_layout_error_lists_the_layouts_read(tmp_path: Path) -> None:
+    path = tmp_path / "calib.json"
+    path.write_text(json.dumps({"0": {"intrinsics": [1, 2, 3], "pose": [0] * 16}}))
+    with pytest.raises(CalibrationError, match=r"calib\.json: camera '0': KeyError: missing or malformed") as err:
+        read_calibration(path)
+    for needle in ("VoxelPose", "4D Association", "RT (12", "toml", "opencv_json", "qca"):
+        assert needle in str(err.value)
+    path.write_text(json.dumps({"cameras": {"a": {"K": np.eye(3).tolist()}}}))
+    with pytest.raises(CalibrationError, match=r"'a'.*plain JSON: cameras"):
+        read_calibration(path)
+
+
+@pytest.mark.parametrize("size_keys", [{"size": [1920, 1080]}, {"imageSize": [1920, 1080]},
+                                       {"imgSize": [1920, 1080]}, {"image_width": 1920, "image_height": 1080},
+                                       {"width": 1920.0, "height": 1080.0}])
+def test_opencv_json_reads_common_image_size_spellings(size_keys: dict, tmp_path: Path) -> None:
+    rig = ring_rig()  # every camera 1920 x 1080
+    doc = _opencv_doc(rig, 1.0, "m")
+    for cam in doc["cameras"]:
+        del cam["image_size"]
+        cam.update(size_keys)
+    path = tmp_path / "rig.json"
+    path.write_text(json.dumps(doc))
+    assert [c.image_size for c in read_calibration(path)] == [(1920, 1080)] * len(rig)
+
+
+def test_missing_or_zero_image_size_is_refused_unless_given(tmp_path: Path) -> None:
+    rig = ring_rig()
+    doc = _opencv_doc(rig, 1.0, "m")
+    del doc["cameras"][1]["image_size"]
+    path = tmp_path / "nosize.json"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(CalibrationError, match=r"nosize\.json: camera 'cam1': no image size \(looked for image_size"):
+        read_calibration(path)
+    # a size per camera (what ingest passes from the bout's videos) fills in only where the file has none
+    got = read_calibration(path, image_size={"cam1": (1280, 720), "cam2": (640, 480)})
+    assert got["cam1"].image_size == (1280, 720) and got["cam2"].image_size == rig["cam2"].image_size
+    with pytest.raises(CalibrationError, match="'cam1': no image size"):
+        read_calibration(path, image_size={"cam0": (1280, 720)})
+    doc["cameras"][1]["size"] = [0, 0]
+    path.write_text(json.dumps(doc))
+    with pytest.raises(CalibrationError, match=r"nosize\.json: camera 'cam1': image size from key 'size' must be "
+                                               r"positive"):
+        read_calibration(path, image_size=(1920, 1080))
+    toml_path = tmp_path / "nosize.toml"
+    write_calibration(rig, toml_path)
+    toml_path.write_text(toml_path.read_text().replace("size = [\n    1920,\n    1080,\n]\n", "", 1))
+    with pytest.raises(CalibrationError, match=r"nosize\.toml: camera 'cam0': no image size"):
+        read_calibration(toml_path)
+
+
+def test_a_bout_with_videos_gives_the_size_a_calibration_lacks(tmp_path: Path) -> None:
+    """What the ingest adapter does: the videos' declared sizes fill in for a calibration without any."""
+    from ringcap.io.video import video_size
+    from support import tiny_rig, write_video
+
+    rig = tiny_rig()
+    videos = {}
+    for cam in rig:
+        videos[cam.name] = tmp_path / f"{cam.name}.mp4"
+        write_video(videos[cam.name], cam, 2)
+    doc = _opencv_doc(rig, 1.0, "m")
+    for entry in doc["cameras"]:
+        del entry["image_size"]
+    path = tmp_path / "nosize.json"
+    path.write_text(json.dumps(doc))
+    sizes = {name: video_size(video, name) for name, video in videos.items()}
+    assert read_calibration(path, image_size=sizes).allclose(rig, atol=1e-9)

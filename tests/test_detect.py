@@ -7,7 +7,7 @@ from torch import nn
 
 from ringcap.detect import Detector, DetectorSettings, decode_grid, letterbox, postprocess
 from ringcap.errors import ConfigError, StageError
-from ringcap.models.nets import export_onnx
+from ringcap.training.nets import export_onnx
 
 
 @pytest.fixture(scope="module")
@@ -121,7 +121,7 @@ def test_bad_settings_and_missing_model_fail_clearly(tmp_path):
 
 
 def test_training_draws_overlapping_boxers_more_often():
-    from ringcap.models.train_detector import overlap_weights
+    from ringcap.training.train_detector import overlap_weights
     apart = np.array([[0, 0, 10, 30], [50, 0, 60, 30]], np.float32)
     hidden = np.array([[0, 0, 10, 30], [2, 1, 11, 29]], np.float32)  # IoU ~0.7: one behind the other
     alone = np.array([[0, 0, 10, 30]], np.float32)

@@ -1,5 +1,6 @@
-"""ringcap.export: table schemas and validator, AMASS / TRC / USD round trips, the hive-partitioned dataset, and the
-export + dataset rules end to end on a tiny synthetic bout."""
+"""ringcap.export: table schemas and validator, AMASS / TRC / USD round trips, the table-first hive-partitioned dataset
+(read as it is by pyarrow.dataset, DuckDB and Polars), and the export + dataset rules end to end on a tiny synthetic
+bout."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute  # noqa: F401  (pa.compute)
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 import pytest
@@ -17,9 +19,9 @@ from ringcap.associate import AssociationSettings, associate, write_association
 from ringcap.body import forward_numpy, load_body_model
 from ringcap.cameras import Camera, Rig
 from ringcap.errors import StageError
-from ringcap.export import (TABLES, ExportSettings, SmplMotion, dataset_card_markdown, export_bout, formats_markdown,
-                            joint_tracks_from_joints3d, open_dataset_table, partition_dir, partition_summary,
-                            partition_tables, smpl_motions_from_table, validate_table, write_partition)
+from ringcap.export import (TABLES, ExportSettings, SmplMotion, dataset_card_markdown, export_bout,
+                            joint_tracks_from_joints3d, open_dataset_table, partition_path, partition_summary,
+                            partition_table, smpl_motions_from_table, validate_table, write_partition_table)
 from ringcap.export.trc import UP_AXIS_ROTATION
 from ringcap.export.usd import build_bout_stage, validation_errors, write_bout_usd
 from ringcap.io import ground_truth as gt
@@ -90,10 +92,20 @@ def _sources(stage_files):
     return {k: v for k, v in stage_files.items() if k != "rig"}
 
 
+def _write_pair(root, sources, fill, hashes=None) -> dict[str, Path]:
+    """Every table of ``sources`` (kind -> stage files) as the dataset_table rule writes them; kind -> path."""
+    written = {}
+    for kind, paths in sources.items():
+        table, meta = partition_table(kind, paths, fill, (hashes or {}).get(kind))
+        written[kind] = write_partition_table(partition_path(root, kind, fill["bout"], fill["camset"]), kind, table,
+                                              meta)
+    return written
+
+
 # --- schemas ------------------------------------------------------------------------------------------------------
 
 def test_every_existing_table_kind_validates_after_partition_fill(stage_files, tmp_path):
-    written = write_partition(tmp_path / "part", partition_tables(_sources(stage_files), FILL, HASHES))
+    written = _write_pair(tmp_path / "dataset", _sources(stage_files), FILL, HASHES)
     assert set(written) == {"keypoints2d", "association", "joints3d", "gt_smpl", "gt_joints3d"}
     for path in written.values():
         validate_table(path)  # raises on any problem
@@ -141,12 +153,13 @@ def test_validator_names_each_problem(stage_files, tmp_path):
 
 
 def test_formats_doc_holds_the_registry():
+    from ringcap.io.tables import render_formats_doc
+
     doc = (REPO / "docs" / "formats.md").read_text(encoding="utf-8")
-    section = re.search(r"<!-- tables:begin[^>]*-->\n(.*)<!-- tables:end -->", doc, re.S)
-    assert section, "docs/formats.md lacks the generated tables section"
-    assert section.group(1) == formats_markdown(), "regenerate with ringcap.export.schemas.formats_markdown()"
+    assert doc == render_formats_doc(doc), "regenerate with: .venv/bin/python -m ringcap.io.tables docs/formats.md"
     for spec in TABLES.values():
         assert f"### `{spec.kind}`" in doc
+    assert "## Conventions" in doc and "## Interop files" in doc  # the prose around the tables is kept
 
 
 # --- AMASS and TRC ------------------------------------------------------------------------------------------------
@@ -312,44 +325,95 @@ def test_hive_dataset_reads_all_partitions_and_rewrites_only_one(stage_files, tm
     root = tmp_path / "dataset"
     sources = _sources(stage_files)
     for bout_id in ("b1", "02"):
-        write_partition(partition_dir(root, bout_id, "pair"),
-                        partition_tables(sources, {**FILL, "bout": bout_id}, HASHES))
+        _write_pair(root, sources, {**FILL, "bout": bout_id}, HASHES)
+    assert sorted(p.name for p in root.iterdir()) == sorted(sources)  # table directories only
     joints = open_dataset_table(root, "joints3d").to_table()
     one = pq.read_table(stage_files["joints3d"][0])
     assert joints.num_rows == 2 * one.num_rows
     assert sorted(set(joints["bout"].to_pylist())) == ["02", "b1"]  # partition keys stay strings
     assert set(joints["camset"].to_pylist()) == {"pair"}
-    plain = ds.dataset(sorted(str(p) for p in root.glob("bout=*/camset=*/association.parquet")),
-                       partitioning="hive", partition_base_dir=str(root)).to_table()
-    assert plain.num_rows == 2 * pq.read_metadata(stage_files["association"][0]).num_rows
 
-    kept = partition_dir(root, "02", "pair") / "joints3d.parquet"
+    kept = partition_path(root, "joints3d", "02", "pair")
     before = (kept.stat().st_mtime_ns, kept.read_bytes())
-    smaller = {k: v for k, v in sources.items() if k not in ("gt_smpl", "gt_joints3d")}
-    write_partition(partition_dir(root, "b1", "pair"), partition_tables(smaller, {**FILL, "bout": "b1"}, HASHES))
-    assert (kept.stat().st_mtime_ns, kept.read_bytes()) == before
-    assert not (partition_dir(root, "b1", "pair") / "gt_smpl.parquet").exists()  # replaced as a whole
-    assert not [p for p in root.iterdir() if p.name.startswith(".")]  # no temporaries left
+    _write_pair(root, {"joints3d": sources["joints3d"]}, {**FILL, "bout": "b1"}, HASHES)
+    assert (kept.stat().st_mtime_ns, kept.read_bytes()) == before  # another bout's file is not touched
+    assert not [p for p in root.rglob(".*")]  # no temporaries left
 
-    summary = partition_summary(partition_dir(root, "02", "pair"))
-    assert summary["persons"] == 2 and summary["tables"]["joints3d"] == one.num_rows
-    manifest = {"bouts": [{"bout": "02", "camset": "pair", "status": "ok", "reason": ""},
-                          {"bout": "b1", "camset": "pair", "status": "failed", "reason": "fit: diverged"}],
-                "frames": 45, "hours": 0.0125, "ok": 1, "failed": 1}
+    summary = partition_summary(root, "02", "pair")
+    assert summary["persons"] == 2 and summary["tables"]["joints3d"] == one.num_rows and summary["fps"] == FPS
+    frames = set(pq.read_table(stage_files["keypoints2d"][0], columns=["frame"])["frame"].to_pylist())
+    assert summary["frames"] >= len(frames) > 0
+    manifest = {"bouts": [{"bout": "02", "camset": "pair", "status": "ok", "reasons": [], "frames": 45},
+                          {"bout": "b1", "camset": "pair", "status": "failed", "reasons": ["fit: diverged"]}],
+                "frames": 45, "hours": 0.0125, "usable_hours": {"ok": 0.0125, "ok_warn": 0.0125}, "ok": 1,
+                "failed": 1}
     card = dataset_card_markdown(manifest, [("02", "pair", summary)])
-    assert "45 frames, 0.0125 hours" in card and "| 02 | pair | ok |" in card and "Licence" in card
-    assert "CC0" in card and "`joints3d`" in card
+    assert "45 frames, 0.0125 hours" in card and "| 02 | pair | - | ok | - | 45 | 2 |" in card
+    assert "| b1 | pair | - | failed | fit: diverged |" in card and "**Usable hours:** 0.0125 (verdict ok)" in card
+    assert "CC0" in card and "`joints3d`" in card and "Licence" in card
 
 
-def test_a_failed_partition_write_leaves_the_previous_one(stage_files, tmp_path):
-    target = partition_dir(tmp_path, "b1", "pair")
-    write_partition(target, partition_tables(_sources(stage_files), FILL, HASHES))
-    before = sorted(p.name for p in target.iterdir())
-    no_hash = partition_tables(_sources(stage_files), FILL)  # joints3d lacks config_hash: invalid
+@pytest.fixture(scope="module")
+def dataset_root(stage_files, tmp_path_factory):
+    """A dataset of two bouts (one named "02") with every table kind the stage files give."""
+    root = tmp_path_factory.mktemp("dataset")
+    for bout_id in ("b1", "02"):
+        _write_pair(root, _sources(stage_files), {**FILL, "bout": bout_id}, HASHES)
+    (root / "README.md").write_text("# card\n")  # the card, index and manifest sit beside the tables
+    (root / "manifest.json").write_text("{}")
+    (root / "index.html").write_text("<html></html>")
+    return root
+
+
+DATASET_TABLES = ("keypoints2d", "association", "joints3d", "gt_smpl", "gt_joints3d")
+
+
+@pytest.mark.parametrize("kind", DATASET_TABLES)
+def test_pyarrow_reads_each_table_as_it_is(dataset_root, stage_files, kind):
+    table = ds.dataset(str(dataset_root / kind), partitioning="hive").to_table()
+    rows = sum(pq.read_metadata(p).num_rows for p in stage_files[kind])
+    assert table.num_rows == 2 * rows
+    assert {"bout", "camset"} <= set(table.column_names)
+    assert set(table["bout"].to_pylist()) == {"b1", "02"}  # (inferred as strings: "b1" is not a number)
+    assert open_dataset_table(dataset_root, kind).to_table()["bout"].to_pylist().count("02") == rows
+
+
+@pytest.mark.parametrize("kind", DATASET_TABLES)
+def test_duckdb_reads_each_table_as_it_is(dataset_root, stage_files, kind):
+    duckdb = pytest.importorskip("duckdb", reason="duckdb is in envs/test.txt")
+    glob = str(dataset_root / kind / "**" / "*.parquet")
+    con = duckdb.connect()
+    per_bout = dict(con.execute(f"SELECT CAST(bout AS VARCHAR), count(*) FROM read_parquet('{glob}', "
+                                f"hive_partitioning=true, hive_types={{'bout': VARCHAR, 'camset': VARCHAR}}) "
+                                f"GROUP BY bout").fetchall())
+    rows = sum(pq.read_metadata(p).num_rows for p in stage_files[kind])
+    assert per_bout == {"b1": rows, "02": rows}
+    frames = con.execute(f"SELECT min(frame), max(frame) FROM read_parquet('{glob}', hive_partitioning=true)"
+                         ).fetchone()
+    expected = pq.read_table(stage_files[kind][0], columns=["frame"])["frame"].to_numpy()
+    assert frames[0] <= expected.min() and frames[1] >= expected.max()
+
+
+@pytest.mark.parametrize("kind", DATASET_TABLES)
+def test_polars_reads_each_table_as_it_is(dataset_root, stage_files, kind):
+    pl = pytest.importorskip("polars", reason="polars is in envs/test.txt")
+    frame = pl.scan_parquet(str(dataset_root / kind / "**" / "*.parquet"), hive_partitioning=True,
+                            hive_schema={"bout": pl.String, "camset": pl.String}).collect()
+    rows = sum(pq.read_metadata(p).num_rows for p in stage_files[kind])
+    assert frame.height == 2 * rows
+    assert sorted(frame["bout"].unique().to_list()) == ["02", "b1"] and frame["camset"].unique().to_list() == ["pair"]
+
+
+def test_a_failed_table_write_leaves_the_previous_file(stage_files, tmp_path):
+    written = _write_pair(tmp_path, {"joints3d": stage_files["joints3d"]}, FILL, HASHES)
+    before = written["joints3d"].read_bytes()
+    table, meta = partition_table("joints3d", stage_files["joints3d"], FILL)  # the stage file lacks config_hash
     with pytest.raises(StageError, match="config_hash"):
-        write_partition(target, no_hash)
-    assert sorted(p.name for p in target.iterdir()) == before
-    assert not [p for p in target.parent.iterdir() if p.name.startswith(".")]
+        write_partition_table(written["joints3d"], "joints3d", table, meta)
+    assert written["joints3d"].read_bytes() == before
+    assert not [p for p in written["joints3d"].parent.iterdir() if p.name.startswith(".")]
+    with pytest.raises(StageError, match="holds a 'joints3d' table, not 'association'"):
+        partition_table("association", stage_files["joints3d"], FILL)
 
 
 # --- workflow -----------------------------------------------------------------------------------------------------
@@ -370,9 +434,14 @@ def test_export_and_dataset_rules_end_to_end(tiny_synthetic_bout, tmp_path):
     root = tmp_path / "results" / "dataset"
     joints = open_dataset_table(root, "joints3d").to_table()
     assert set(joints["camset"].to_pylist()) == {"all", "pair"}
+    assert sorted(p.name for p in root.iterdir() if p.is_file()) == ["README.md", "index.html", "manifest.json"]
+    kinds = {"keypoints2d", "association", "joints3d", "smpl_fit", "gt_smpl", "gt_joints3d"}
+    assert {p.name for p in root.iterdir() if p.is_dir()} == kinds | {"physics"}
     for camset in ("all", "pair"):
-        for path in partition_dir(root, "tiny", camset).glob("*.parquet"):
-            validate_table(path)
+        assert {k for k in kinds | {"physics"} if partition_path(root, k, "tiny", camset).is_file()} == (
+            kinds | {"physics"} if camset == "all" else kinds)  # physics only where it runs
+        for kind in kinds:
+            validate_table(partition_path(root, kind, "tiny", camset))
         exported = tmp_path / "results" / "export" / "tiny" / camset
         summary = json.loads((exported / "export.json").read_text())
         physics = ["_physics"] if camset == "all" else []  # physics runs on config physics_camsets (default: all)
@@ -383,15 +452,21 @@ def test_export_and_dataset_rules_end_to_end(tiny_synthetic_bout, tmp_path):
         assert sorted(p.name for p in exported.glob("*.npz")) == sorted(
             f"person{k}{x}_poses.npz" for k in (0, 1) for x in ["", *physics])
     # Physics lands in its camera sets' partitions, and its USD skeletons pose as the simulated joints.
-    assert (partition_dir(root, "tiny", "all") / "physics.parquet").is_file()
-    assert not (partition_dir(root, "tiny", "pair") / "physics.parquet").exists()
     _assert_usd_joints_match(tmp_path / "results" / "export" / "tiny" / "all" / "tiny_all_physics.usd",
-                             pq.read_table(partition_dir(root, "tiny", "all") / "physics.parquet"))
+                             pq.read_table(partition_path(root, "physics", "tiny", "all")))
     qa = json.loads((tmp_path / "results" / "qa" / "tiny" / "all" / "metrics.json").read_text())["stages"]
     assert qa["physics"]["falls"] == 0 and "fit" in qa and "physics" not in json.loads(
         (tmp_path / "results" / "qa" / "tiny" / "pair" / "metrics.json").read_text())["stages"]
     card = (root / "README.md").read_text()
-    assert "| tiny | all | ok |" in card and "| tiny | pair | ok |" in card
+    sheet = str(tmp_path / "bouts.tsv")
+    for camset in ("all", "pair"):  # listed with its sheet and its QA verdict (on a bout this small, often "fail")
+        assert re.search(rf"\| tiny \| {camset} \| {re.escape(sheet)} \| (ok|warn|fail) \|", card), card
+    manifest = json.loads((root / "manifest.json").read_text())
+    frames = len(set(joints.filter(pa.compute.equal(joints["camset"], "all"))["frame"].to_pylist()))
+    assert manifest["frames"] >= frames > 0 and manifest["hours"] > 0
+    statuses = {e["camset"]: e["status"] for e in manifest["bouts"]}
+    usable = manifest["usable_hours"]
+    assert (usable["ok_warn"] > 0) == bool({"ok", "warn"} & set(statuses.values())), (statuses, usable)
 
     # Up to date afterwards: the partition and export directories do not look newer than what reads them. (By
     # modification times only: other stages' code may change under a shared tree while this test runs.)

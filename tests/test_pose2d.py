@@ -6,7 +6,7 @@ import torch
 
 from ringcap.errors import ConfigError, StageError
 from ringcap.joints import COCO17_FLIP
-from ringcap.models.nets import ViTPose, export_onnx
+from ringcap.training.nets import ViTPose, export_onnx
 from ringcap.pose2d import PoseEstimator, PoseSettings, pose_camera, pose_metrics
 from ringcap.pose2d.crop import box_center_scale, crop_affines, frame_to_heatmap, heatmap_to_frame
 from ringcap.pose2d.decode import decode_heatmaps, flip_back

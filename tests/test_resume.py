@@ -9,32 +9,23 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, SNAKEMAKE, run_snakemake
-from support import synthetic_bout_row, write_config, write_sheet
+from conftest import REPO, SNAKEMAKE, run_snakemake, write_two_bout_run
 
 pytestmark = pytest.mark.slow
-
-
-def _setup(workdir: Path, bout_dir: Path) -> None:
-    workdir.mkdir(parents=True, exist_ok=True)
-    rows = [synthetic_bout_row(bout_dir, "r1"), synthetic_bout_row(bout_dir, "r2")]
-    write_sheet(workdir / "bouts.tsv", rows)
-    write_config(workdir / "config.yaml", workdir / "bouts.tsv", camera_sets={"all": [], "pair": ["cam01", "cam02"]})
 
 
 def _parquet_bytes(workdir: Path) -> dict[str, bytes]:
     return {p.relative_to(workdir).as_posix(): p.read_bytes() for p in sorted((workdir / "results").rglob("*.parquet"))}
 
 
-def test_two_runs_byte_identical_and_sigkill_resume(tmp_path, tiny_synthetic_bout):
-    first, second = tmp_path / "first", tmp_path / "second"
-    _setup(first, tiny_synthetic_bout)
-    run_snakemake(first)
-    reference = _parquet_bytes(first)
+def test_two_runs_byte_identical_and_sigkill_resume(tmp_path, finished_two_bout_run, tiny_synthetic_bout):
+    # The uninterrupted run: the session's two-bout run (conftest), shared with tests/test_incremental.py.
+    reference = _parquet_bytes(finished_two_bout_run)
     kinds = {k.split("/")[1] for k in reference}
     assert {"keypoints2d", "associate", "triangulate"} <= kinds
 
-    _setup(second, tiny_synthetic_bout)
+    second = tmp_path / "second"
+    write_two_bout_run(second, tiny_synthetic_bout)
     cmd = [SNAKEMAKE, "--snakefile", str(REPO / "Snakefile"), "--directory", str(second),
            "--configfile", str(second / "config.yaml"), "--cores", "1"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
@@ -44,7 +35,7 @@ def test_two_runs_byte_identical_and_sigkill_resume(tmp_path, tiny_synthetic_bou
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    assert not (second / "results" / "qa" / "r2" / "pair" / "metrics.json").exists(), "the run finished before the kill"
+    assert not (second / "results" / "qa" / "b2" / "pair" / "metrics.json").exists(), "the run finished before the kill"
     run_snakemake(second, "--unlock")
     run_snakemake(second, "--rerun-incomplete")
     assert _parquet_bytes(second) == reference

@@ -11,6 +11,7 @@ from ringcap.io.sheet import load_schema
 from ringcap.physics import PhysicsSettings
 from ringcap.export import ExportSettings
 from ringcap.fit import FitSettings
+from ringcap.ground import GroundSettings
 from ringcap.pose2d import PoseSettings
 from ringcap.qa.settings import QASettings
 from ringcap.settings import parse_settings, settings_defaults
@@ -21,7 +22,8 @@ from ringcap.triangulate.stage import TriangulationSettings
 SCHEMA = load_schema(Path(__file__).resolve().parents[1] / "workflow" / "schemas" / "config.schema.yaml")
 SECTIONS = {"ingest": IngestSettings, "noise2d": NoiseSettings, "association": AssociationSettings,
             "triangulation": TriangulationSettings, "qa": QASettings, "export": ExportSettings,
-            "fit": FitSettings, "tracking": TrackStageSettings, "pose2d": PoseSettings, "physics": PhysicsSettings}
+            "fit": FitSettings, "tracking": TrackStageSettings, "pose2d": PoseSettings, "physics": PhysicsSettings,
+            "ground": GroundSettings}
 
 
 def schema_defaults(section):

@@ -103,3 +103,30 @@ def test_every_schema_key_has_description_and_default_or_is_required():
             walk(extra, f"{where}.*")
     walk(CONFIG_SCHEMA, "config")
     walk(SHEET_SCHEMA, "sheet")
+
+
+def test_command_line_config_strings_are_coerced_by_the_schema():
+    """Snakemake's --config parses nested values with YAML's BaseLoader: every scalar arrives as a string."""
+    import yaml
+    from snakemake.cli import parse_config
+    from snakemake.utils import update_config
+
+    config = yaml.safe_load((SCHEMAS.parents[1] / "config" / "config.yaml").read_text(encoding="utf-8"))
+    given = parse_config(["physics={floor_z_m: -0.13}", "association={n_persons: 3, max_floor_clearance_m: null}",
+                          "triangulation={use_ekf: false, trajectory: {smoothing_cutoff_hz: 6}}",
+                          "pose2d={input_hw: [128, 96]}"])
+    assert given["physics"] == {"floor_z_m": "-0.13"}  # what the Snakefile receives
+    update_config(config, given)
+    validate_config(config, CONFIG_SCHEMA)
+    assert config["physics"]["floor_z_m"] == -0.13
+    assert config["physics"]["humanoid"] is not None  # the rest of the section is kept (and defaults filled)
+    assert config["association"]["n_persons"] == 3 and config["association"]["max_floor_clearance_m"] is None
+    assert config["triangulation"]["use_ekf"] is False
+    assert config["triangulation"]["trajectory"]["smoothing_cutoff_hz"] == 6.0
+    assert config["pose2d"]["input_hw"] == [128, 96]
+    # a string that spells no declared type still fails, naming the key
+    update_config(config, parse_config(["physics={floor_z_m: low}"]))
+    with pytest.raises(ConfigError, match=r"config key 'physics.floor_z_m': 'low' is not of type 'number'"):
+        validate_config(config, CONFIG_SCHEMA)
+    with pytest.raises(ValueError, match="valid identifier"):  # Snakemake refuses dotted keys before ringcap
+        parse_config(["physics.floor_z_m=-0.13"])

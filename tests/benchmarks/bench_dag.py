@@ -1,7 +1,9 @@
-"""Scale of the workflow: DAG build time of 500 bouts x 3 camera sets (dry run), and the per-job overhead of a
+"""Scale of the workflow: DAG build time of many bouts x 3 camera sets (dry run), and the per-job overhead of a
 real run (wall time not spent inside jobs, per job). Prints figures; not a test.
 
-    .venv/bin/python tests/benchmarks/bench_dag.py [--bouts 500] [--repeats 3]
+    .venv/bin/python tests/benchmarks/bench_dag.py [--bouts 40] [--repeats 1] [--run-bouts 1]
+
+The defaults keep ``make bench`` short; the scale figure is ``--bouts 500 --repeats 3 --run-bouts 5``.
 """
 
 from __future__ import annotations
@@ -58,15 +60,16 @@ def per_job_overhead(workdir: Path, n_bouts: int) -> tuple[float, int]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--bouts", type=int, default=500)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--bouts", type=int, default=40, help="bouts of the dry run")
+    parser.add_argument("--repeats", type=int, default=1, help="dry runs (the median is printed)")
+    parser.add_argument("--run-bouts", type=int, default=1, help="tiny bouts of the real run")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         seconds, jobs = dag_build_seconds(Path(tmp), args.bouts, args.repeats)
     print(f"DAG of {args.bouts} bouts x 3 camera sets: {jobs} jobs planned in {seconds:.1f} s "
           f"(median of {args.repeats} dry runs; {1e3 * seconds / jobs:.2f} ms per job)")
     with tempfile.TemporaryDirectory() as tmp:
-        overhead, n = per_job_overhead(Path(tmp), 5)
+        overhead, n = per_job_overhead(Path(tmp), args.run_bouts)
     print(f"per-job overhead of a local run (wall time outside the jobs, per job): {overhead:.2f} s over {n} jobs")
 
 

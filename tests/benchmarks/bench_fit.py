@@ -3,7 +3,7 @@
 Input: two boxers of the synthetic repertoire (``generate_motion``), their true COCO17 joints with Gaussian noise
 as the "triangulation" and their projections into a ring rig with pixel noise as the associated 2D keypoints.
 
-    .venv/bin/python tests/benchmarks/bench_fit.py --seconds 60 --cameras 4
+    .venv/bin/python tests/benchmarks/bench_fit.py --seconds 60 --cameras 4   (the README's figure; default 4 s)
 
 Prints wall-clock and CPU-time rates (the CPU time is what the fit costs on an idle core; the machine is shared),
 peak resident memory (``resource.getrusage``, includes torch's allocations) and the tracemalloc peak of Python/numpy
@@ -58,7 +58,7 @@ def synthetic_inputs(seconds: float, n_cameras: int, noise_3d_m: float, noise_2d
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--seconds", type=float, default=4.0)  # the README's figure: --seconds 60
     parser.add_argument("--cameras", type=int, default=4)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--noise-3d-mm", type=float, default=20.0)

@@ -1,8 +1,10 @@
 """Throughput of the top-down 2D pose stage: crops/s of the demo model and of ViTPose-B (random weights), and the
 stage's end-to-end throughput over bare ``InferenceSession.run`` on the same batches (prints figures).
 
-Run: ``.venv/bin/python tests/benchmarks/bench_pose2d.py BOUT_DIR [--threads 2] [--frames 240] [--batch 16]``
-where BOUT_DIR is a synthetic bout (``ringcap.synth`` output; its truth boxes stand in for the tracker's).
+Run: ``.venv/bin/python tests/benchmarks/bench_pose2d.py [BOUT_DIR] [--threads 2] [--frames 60] [--batch 16]``
+where BOUT_DIR is a synthetic bout (``ringcap.synth`` output; its truth boxes stand in for the tracker's); without
+one, resources/synth/demo01 if ``make demo`` made it, else 2 s synthesised with demo01's settings. The README's
+figures are of ``resources/synth/demo01 --frames 240 --repeats 7``.
 
 Per model, the same crops in the same batches of ``--batch``:
 - bare: ``session.run`` on pre-normalised (B, 3, 256, 192) float32 blobs only;
@@ -35,10 +37,11 @@ import torch  # noqa: E402
 
 from ringcap.io.ground_truth import KIND_KEYPOINTS2D, read_ground_truth  # noqa: E402
 from ringcap.io.video import iter_frames  # noqa: E402
-from ringcap.models.nets import ViTPose, export_onnx  # noqa: E402
+from ringcap.training.nets import ViTPose, export_onnx  # noqa: E402
 from ringcap.pose2d import PoseEstimator, PoseSettings, pose_camera, pose_frames  # noqa: E402
 from ringcap.track import Tracks  # noqa: E402
 from ringcap.track.stage import gt_boxes  # noqa: E402
+from small_bout import bout_dir  # noqa: E402
 
 
 def timed(fn) -> float:
@@ -92,17 +95,22 @@ def bench_model(name: str, settings: PoseSettings, frames, boxes, batch: int, re
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("bout", type=Path)
+    parser.add_argument("bout", type=Path, nargs="?", default=None)
     parser.add_argument("--camera", default="cam01")
-    parser.add_argument("--frames", type=int, default=240)
+    parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--batch", type=int, default=16)
     parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--skip-vitpose", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    frames, boxes, tracks = load(args.bout, args.camera, args.frames)
-    print(f"{len(frames)} frames of {args.bout.name}/{args.camera}, batch {args.batch}, {args.threads} threads, "
+    with bout_dir(args.bout, seconds=2.0) as bout:
+        run(args, bout)
+
+
+def run(args: argparse.Namespace, bout: Path) -> None:
+    frames, boxes, tracks = load(bout, args.camera, args.frames)
+    print(f"{len(frames)} frames of {bout.name}/{args.camera}, batch {args.batch}, {args.threads} threads, "
           f"CPU ({os.cpu_count()} cores visible)")
     demo = PoseSettings(threads=args.threads, batch_size=args.batch)
     est, bare = bench_model("demo (ringcap_pose.onnx)", demo, frames, boxes, args.batch, args.repeats)
@@ -114,8 +122,8 @@ def main() -> None:
                                    args.repeats)
         print(f"{'demo, pose_frames (memory)':28s} {len(tracks):5d} crops  stage    {len(tracks) / t_stage:8.1f} "
               f"crops/s  stage/bare {ratio:.3f} ({how})")
-    video = args.bout / "videos" / f"{args.camera}.mp4"
-    _, t_video, ratio = paired(bare, lambda: pose_camera(video, tracks, demo, n_frames=args.frames, estimator=est),
+    video = bout / "videos" / f"{args.camera}.mp4"
+    _, t_video, ratio = paired(bare, lambda: pose_camera(video, tracks, demo, n_frames=len(frames), estimator=est),
                                args.repeats)
     print(f"{'demo, pose_camera + video':28s} {len(tracks):5d} crops  end to end {len(tracks) / t_video:8.1f} crops/s"
           f"  end-to-end/bare {ratio:.3f} (decoding included)")

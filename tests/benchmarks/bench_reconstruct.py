@@ -1,7 +1,8 @@
 """Association + triangulation on a synthetic demo bout, scored against its ground truth (prints figures).
 
 Run: ``.venv/bin/python tests/benchmarks/bench_reconstruct.py [--bout demo01] [--camset all|pair_front|cam01,cam02]
-[--frames N] [--verbose]``. Single-threaded BLAS.
+[--frames N] [--verbose]``. Single-threaded BLAS. ``--bout`` is a demo bout under resources/synth/ (``make demo``
+writes them) or a bout directory; when there is none, 3 s are synthesised with demo01's settings.
 
 The per-camera detections are built exactly as the workflow's ``keypoints_from_ground_truth`` rule does: the true
 2D keypoints of ``resources/synth/{bout}/ground_truth/keypoints2d.parquet`` through the noise model with default
@@ -27,6 +28,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import numpy as np  # noqa: E402
 
+import small_bout  # noqa: E402
 from ringcap.associate import Association, AssociationSettings, associate  # noqa: E402
 from ringcap.io.calibration import read_calibration  # noqa: E402
 from ringcap.io.ground_truth import KIND_KEYPOINTS2D, read_ground_truth  # noqa: E402
@@ -146,7 +148,11 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=None, help="only the first N frames")
     parser.add_argument("--verbose", action="store_true")
     args = parser.parse_args()
-    bout_dir = REPO / "resources" / "synth" / args.bout
+    with small_bout.bout_dir(args.bout, seconds=3.0) as bout_dir:
+        run(args, bout_dir)
+
+
+def run(args: argparse.Namespace, bout_dir: Path) -> None:
     meta = json.loads((bout_dir / "bout.json").read_text())
     all_cams = [c["name"] for c in meta["cameras"]]
     cameras = CAMERA_SETS.get(args.camset, args.camset.split(",")) or all_cams

@@ -25,7 +25,7 @@ from ringcap.synth.rig import ring_rig  # noqa: E402
 
 
 def main() -> None:
-    seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 4.0
+    seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 2.0
     n_cams = int(sys.argv[2]) if len(sys.argv) > 2 else 4
     width, height = (int(sys.argv[3]), int(sys.argv[4])) if len(sys.argv) > 4 else (640, 480)
     torch.set_num_threads(1)

@@ -4,7 +4,8 @@ import re
 from pathlib import Path
 
 from ringcap.io.sheet import load_bouts, load_schema, validate_config
-from ringcap.provenance import code_hash
+from ringcap.provenance import code_hash_of_script
+from stages import SOURCE_RULES, STAGE_BY_NAME, STAGES  # workflow/rules/stages.py: the stages, declared once
 
 SCHEMAS = Path(workflow.current_basedir).parent / "schemas"
 validate_config(config, load_schema(SCHEMAS / "config.schema.yaml"))
@@ -52,46 +53,49 @@ def bout_sources(wildcards):
     return existing([bout.calibration, *bout.videos.values(), *bout.keypoints.values()])
 
 
-# Stages that report into qa/metrics.json register their metrics file and benchmark pattern here (rule files).
-QA_STAGE_METRICS = {}  # stage -> "results/.../{bout}/{camset}...json"
-QA_STAGE_BENCHMARKS = {}  # stage -> function (bout, camset, camera) -> "benchmarks/....tsv"
-# (a benchmark function returns None where its stage does not run for the bout)
-QA_METRIC_SOURCES = {}  # stage -> the 2D sources (sheet column source2d) whose bouts have its metrics; absent: all
-QA_STAGE_CAMSETS = {}  # stage -> function () -> the camera sets it runs on, for stages that skip some; absent: all
+def script_code(script):
+    """The code version of a script, given as in a script directive (relative to the calling rule file). It hashes
+    the script and the ringcap modules it imports, transitively (ringcap.provenance.code_hash_of_script)."""
+    return code_hash_of_script(Path(workflow.current_basedir) / script)
 
 
 def reconstructed(bout):
-    """Whether the 3D stages run for this bout: its 2D source has a rule (SOURCE_RULES, filled by the 2D rule files)."""
-    return BOUTS[bout].source2d in SOURCE_RULES
+    """Whether the 3D stages run for this bout: its 2D source has a rule (stages.SOURCE_RULES) and the Snakefile
+    defines that rule."""
+    source_rule = SOURCE_RULES.get(BOUTS[bout].source2d)
+    return source_rule is not None and workflow.is_rule(source_rule)
+
+
+def _stage_defined(stage, bout):
+    """Whether the Snakefile defines the stage's rule for this bout and, for a 3D stage, the bout is reconstructed."""
+    stage_rule = stage.rule_for(BOUTS[bout].source2d)
+    return (stage_rule is not None and workflow.is_rule(stage_rule)
+            and (not stage.reconstructed_only or reconstructed(bout)))
 
 
 def stage_metric_inputs(wildcards):
-    """Each reconstructed stage's own metrics file for this bout x camera set (grows as stages are wired)."""
-    if not reconstructed(wildcards.bout):
-        return {}
-    return {stage: path.format(bout=wildcards.bout, camset=wildcards.camset)
-            for stage, path in QA_STAGE_METRICS.items()
-            if BOUTS[wildcards.bout].source2d in QA_METRIC_SOURCES.get(stage, (BOUTS[wildcards.bout].source2d,))
-            and runs_on_camset(stage, wildcards.camset)}
+    """Each stage's own metrics file for this bout x camera set, by stage name (stages.STAGES)."""
+    bout, camset = wildcards.bout, wildcards.camset
+    source2d = BOUTS[bout].source2d
+    paths = {stage.name: stage.metrics_path(bout, camset, source2d, config)
+             for stage in STAGES if _stage_defined(stage, bout)}
+    return {name: path for name, path in paths.items() if path}
 
 
 def runs_on_camset(stage, camset):
-    """Whether ``stage`` runs on camera set ``camset`` (QA_STAGE_CAMSETS; all camera sets when unregistered)."""
-    return camset in QA_STAGE_CAMSETS.get(stage, lambda: (camset,))()
+    """Whether stage ``stage`` (a name in stages.STAGES) runs on camera set ``camset`` (physics: config
+    physics_camsets)."""
+    camsets = STAGE_BY_NAME[stage].camsets(config)
+    return camsets is None or camset in camsets
 
 
 def stage_benchmarks(wildcards):
-    """Benchmark files of every job this bout x camera set depends on, by QA stage name."""
-    bout = BOUTS[wildcards.bout]
-    cams = camset_cameras(wildcards)
-    files = {"ingest": [f"benchmarks/ingest/{bout.bout_id}.tsv"]}
-    if not reconstructed(bout.bout_id):
-        return files
-    for stage, path_of in QA_STAGE_BENCHMARKS.items():
-        paths = sorted({p for c in cams if (p := path_of(bout.bout_id, wildcards.camset, c))})
-        if paths:
-            files[stage] = paths
-    return files
+    """Benchmark files of every job this bout x camera set depends on, by QA stage name (stages.STAGES)."""
+    bout, camset = wildcards.bout, wildcards.camset
+    cameras = camset_cameras(wildcards)
+    files = {stage.name: stage.benchmark_paths(bout, camset, cameras, BOUTS[bout].source2d, config)
+             for stage in STAGES if _stage_defined(stage, bout)}
+    return {name: paths for name, paths in files.items() if paths}
 
 
 def camset_keypoints(wildcards):

@@ -17,7 +17,7 @@ rule fit:
     params:
         cameras=camset_cameras,
         settings=config.get("fit", {}),
-        code=code_hash("fit", "body", "cameras"),
+        code=script_code("../scripts/fit.py"),
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
     log:
         "logs/fit/{bout}/{camset}.log",
@@ -30,7 +30,3 @@ rule fit:
         "../../envs/conda/ringcap.yaml"
     script:
         "../scripts/fit.py"
-
-
-QA_STAGE_METRICS["fit"] = "results/fit/{bout}/{camset}.metrics.json"
-QA_STAGE_BENCHMARKS["fit"] = lambda bout, camset, camera: f"benchmarks/fit/{bout}/{camset}.tsv"

@@ -11,7 +11,7 @@ rule ingest:
     params:
         bout=lambda wc: BOUTS[wc.bout],
         settings=config["ingest"],
-        code=code_hash("ingest", "io.video", "io.calibration", "cameras"),
+        code=script_code("../scripts/ingest.py"),
     log:
         "logs/ingest/{bout}.log",
     benchmark:

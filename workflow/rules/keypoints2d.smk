@@ -14,7 +14,7 @@ rule import_keypoints:
         source=lambda wc: BOUTS[wc.bout].keypoints[wc.camera],
         fmt=lambda wc: BOUTS[wc.bout].keypoints_format,
         offset=lambda wc: BOUTS[wc.bout].frame_offsets[wc.camera],
-        code=code_hash("io.keypoint_json", "io.keypoints2d"),
+        code=script_code("../scripts/import_keypoints.py"),
     log:
         "logs/import_keypoints/{bout}/{camera}.log",
     benchmark:
@@ -36,7 +36,7 @@ rule keypoints_from_ground_truth:
     params:
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
         settings=config["noise2d"],
-        code=code_hash("source2d", "triangulate.noise", "io.keypoints2d"),
+        code=script_code("../scripts/keypoints_from_ground_truth.py"),
     log:
         "logs/keypoints_from_ground_truth/{bout}/{camera}.log",
     benchmark:
@@ -45,9 +45,3 @@ rule keypoints_from_ground_truth:
         "../../envs/conda/ringcap.yaml"
     script:
         "../scripts/keypoints_from_ground_truth.py"
-
-
-SOURCE_RULES = {"keypoints": "import_keypoints", "ground_truth": "keypoints_from_ground_truth"}
-QA_STAGE_BENCHMARKS["pose2d"] = (
-    lambda bout, camset, camera: f"benchmarks/{SOURCE_RULES[BOUTS[bout].source2d]}/{bout}/{camera}.tsv"
-)

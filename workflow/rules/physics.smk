@@ -6,6 +6,7 @@ rule physics:
     input:
         unpack(ground_truth_inputs),
         fit="results/fit/{bout}/{camset}.parquet",
+        ground="results/ground/{bout}/{camset}.json",  # the floor frame the simulation runs in
         manifest="results/ingest/{bout}/manifest.json",
     output:
         motion="results/physics/{bout}/{camset}.parquet",
@@ -14,7 +15,7 @@ rule physics:
     params:
         settings=config.get("physics", {}),
         body_model=config.get("fit", {}).get("body_model_path"),  # the body model the fit used (None: shipped)
-        code=code_hash("physics", "body", "eval", "io", "joints"),
+        code=script_code("../scripts/physics.py"),
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
     log:
         "logs/physics/{bout}/{camset}.log",
@@ -27,9 +28,3 @@ rule physics:
         "../../envs/conda/ringcap.yaml"
     script:
         "../scripts/physics.py"
-
-
-QA_STAGE_CAMSETS["physics"] = lambda: config.get("physics_camsets", ["all"])
-QA_STAGE_METRICS["physics"] = "results/physics/{bout}/{camset}.metrics.json"
-QA_STAGE_BENCHMARKS["physics"] = lambda bout, camset, camera: (
-    f"benchmarks/physics/{bout}/{camset}.tsv" if camset in config.get("physics_camsets", ["all"]) else None)

@@ -26,7 +26,7 @@ rule track:
         settings=config.get("tracking", {}),
         n_boxers=lambda wc: BOUTS[wc.bout].n_boxers,
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
-        code=code_hash("track", "detect", "eval", "io"),
+        code=script_code("../scripts/track.py"),
         model=lambda wc: model_hash(DETECTOR_MODEL),
     log:
         "logs/track/{bout}/{camera}.log",
@@ -54,7 +54,7 @@ rule pose2d:
     params:
         settings=config.get("pose2d", {}),
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
-        code=code_hash("pose2d", "detect.runtime", "track.frames", "track.table", "eval", "io"),
+        code=script_code("../scripts/pose2d.py"),
         model=lambda wc: model_hash(POSE_MODEL),
     log:
         "logs/pose2d/{bout}/{camera}.log",
@@ -81,19 +81,10 @@ rule video_stage_metrics:
         stage="track|pose2d",
     params:
         cameras=camset_cameras,
-        code=code_hash("track.stage"),
+        code=script_code("../scripts/video_stage_metrics.py"),
     log:
         "logs/{stage}_metrics/{bout}/{camset}.log",
     conda:
         "../../envs/conda/ringcap.yaml"
     script:
         "../scripts/video_stage_metrics.py"
-
-
-SOURCE_RULES["video"] = "pose2d"
-QA_STAGE_METRICS["track"] = "results/track/{bout}/{camset}.metrics.json"
-QA_STAGE_METRICS["pose2d"] = "results/pose2d/{bout}/{camset}.metrics.json"
-QA_METRIC_SOURCES["track"] = QA_METRIC_SOURCES["pose2d"] = ("video",)
-QA_STAGE_BENCHMARKS["track"] = (
-    lambda bout, camset, camera: f"benchmarks/track/{bout}/{camera}.tsv" if BOUTS[bout].source2d == "video" else None
-)

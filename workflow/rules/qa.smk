@@ -8,6 +8,8 @@ rule qa:
         calibration="results/ingest/{bout}/calibration.json",
         # The stage tables the page draws from; empty for bouts whose 3D stages do not run.
         keypoints=lambda wc: camset_keypoints(wc) if reconstructed(wc.bout) else [],
+        # The 2D checks (rule checks_2d), here to be in the DAG: they run, and log why, also when association fails.
+        checks_2d=lambda wc: f"results/qa/{wc.bout}/{wc.camset}/checks2d.json" if reconstructed(wc.bout) else [],
         association=lambda wc: f"results/associate/{wc.bout}/{wc.camset}.parquet" if reconstructed(wc.bout) else [],
         joints3d=lambda wc: f"results/triangulate/{wc.bout}/{wc.camset}.parquet" if reconstructed(wc.bout) else [],
         # (Named *_table: the stage names themselves are the stages' metrics inputs.)
@@ -15,6 +17,9 @@ rule qa:
         fit_table=lambda wc: f"results/fit/{wc.bout}/{wc.camset}.parquet" if "fit" in stage_metric_inputs(wc) else [],
         physics_table=lambda wc: (f"results/physics/{wc.bout}/{wc.camset}.parquet"
                                   if "physics" in stage_metric_inputs(wc) else []),
+        # The floor the feet checks measure from: the ground stage's, where physics needed it (else qa.floor_z_m).
+        ground=lambda wc: (f"results/ground/{wc.bout}/{wc.camset}.json"
+                           if "physics" in stage_metric_inputs(wc) else []),
         benchmarks=lambda wc: [f for fs in stage_benchmarks(wc).values() for f in fs],
     output:
         metrics=report("results/qa/{bout}/{camset}/metrics.json", caption="../../reports/qa_metrics.rst",
@@ -30,7 +35,7 @@ rule qa:
         body_model=config.get("fit", {}).get("body_model_path"),
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
         settings=config.get("qa", {}),
-        code=code_hash("qa", "triangulate", "cameras", "io"),
+        code=script_code("../scripts/qa.py"),
     log:
         "logs/qa/{bout}/{camset}.log",
     benchmark:
@@ -41,16 +46,17 @@ rule qa:
         "../scripts/qa.py"
 
 
-# The dataset index (results/dataset/index.html, manifest.json) is a view of what every bout x camera set produced or
-# why it failed. It is rebuilt at the end of every run, successful or not, rather than by a rule: with --keep-going a
-# rule could not run once one bout failed, and a file written outside a rule would look up to date to the next run.
+# The dataset index (results/dataset/index.html, manifest.json, README.md) is a view of what every bout x camera set
+# under results/ produced (whichever sheet listed it) or why it failed. It is rebuilt at the end of every run,
+# successful or not, rather than by a rule: with --keep-going a rule could not run once one bout failed, and a file
+# written outside a rule would look up to date to the next run.
 onsuccess:
     from ringcap.qa.dataset import write_dataset_index
 
-    write_dataset_index(bout_camsets(), Path("results"), Path("logs"))
+    write_dataset_index(bout_camsets(), Path("results"), Path("logs"), sheet=str(config["bouts"]))
 
 
 onerror:
     from ringcap.qa.dataset import write_dataset_index
 
-    write_dataset_index(bout_camsets(), Path("results"), Path("logs"))
+    write_dataset_index(bout_camsets(), Path("results"), Path("logs"), sheet=str(config["bouts"]))

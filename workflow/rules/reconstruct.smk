@@ -12,7 +12,7 @@ rule associate:
     params:
         cameras=camset_cameras,
         settings=lambda wc: association_settings(wc.bout),
-        code=code_hash("associate", "cameras"),
+        code=script_code("../scripts/associate.py"),
     log:
         "logs/associate/{bout}/{camset}.log",
     benchmark:
@@ -38,7 +38,7 @@ rule triangulate:
     params:
         cameras=camset_cameras,
         settings=config["triangulation"],
-        code=code_hash("triangulate", "cameras"),
+        code=script_code("../scripts/triangulate.py"),
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
     log:
         "logs/triangulate/{bout}/{camset}.log",
@@ -51,7 +51,3 @@ rule triangulate:
         "../../envs/conda/ringcap.yaml"
     script:
         "../scripts/triangulate.py"
-
-
-QA_STAGE_METRICS["triangulate"] = "results/triangulate/{bout}/{camset}.metrics.json"
-QA_STAGE_BENCHMARKS["triangulate"] = lambda bout, camset, camera: f"benchmarks/triangulate/{bout}/{camset}.tsv"

@@ -6,7 +6,7 @@ rule synth:
         directory("resources/synth/{bout}"),
     params:
         settings=lambda wc: SYNTHETIC[wc.bout],
-        code=code_hash("synth", "body", "cameras"),
+        code=script_code("../scripts/synth.py"),
     log:
         "logs/synth/{bout}.log",
     benchmark:

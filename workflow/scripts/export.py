@@ -1,12 +1,12 @@
-"""Adapter: one bout x camera set's USD / AMASS / TRC exports and its dataset partition."""
+"""Adapter: one bout x camera set's USD / AMASS / TRC exports (the dataset tables: dataset_table.py)."""
 
 import json
 from pathlib import Path
 
 from ringcap.body import load_body_model
-from ringcap.export import (ExportSettings, export_bout, joint_tracks_from_joints3d, partition_tables,
-                            read_stage_table, smpl_motions_from_physics, smpl_motions_from_table,
-                            write_partition)
+from ringcap.export import (ExportSettings, export_bout, joint_tracks_from_joints3d, smpl_motions_from_physics,
+                            smpl_motions_from_table)
+from ringcap.io import tables
 from ringcap.io.calibration import read_calibration
 from ringcap.logs import job_logging
 from ringcap.settings import parse_settings
@@ -17,20 +17,12 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
     fps = json.loads(Path(inp.manifest).read_text(encoding="utf-8"))["fps"]
     rig = read_calibration(inp.calibration, "opencv_json").subset(params.cameras)
     smpl_path, smpl_source = params.smpl.path, params.smpl.source
-    motions = smpl_motions_from_table(read_stage_table(smpl_path)[0], where=smpl_path) if smpl_path else None
-    tracks = joint_tracks_from_joints3d(read_stage_table(inp.joints3d)[0], where=inp.joints3d)
+    smpl_kind = {"fit": "smpl_fit", "ground_truth": "gt_smpl"}.get(smpl_source)
+    motions = smpl_motions_from_table(tables.read(smpl_path, smpl_kind)[0], where=smpl_path) if smpl_path else None
+    tracks = joint_tracks_from_joints3d(tables.read(inp.joints3d, "joints3d")[0], where=inp.joints3d)
     body = load_body_model(params.body_model)
-    physics = (smpl_motions_from_physics(read_stage_table(inp.physics[0])[0], motions, body, where=inp.physics[0])
+    physics = (smpl_motions_from_physics(tables.read(inp.physics[0], "physics")[0], motions, body,
+                                         where=inp.physics[0])
                if inp.physics and motions else None)
     export_bout(snakemake.output.export, bout=wc.bout, camset=wc.camset, fps_hz=fps, joints=tracks, motions=motions,
                 smpl_source=smpl_source or "none", body=body, rig=rig, settings=settings, physics_motions=physics)
-    sources = {"keypoints2d": inp.keypoints, "association": [inp.association], "joints3d": [inp.joints3d]}
-    if smpl_source == "fit":
-        sources["smpl_fit"] = list(inp.smpl)
-    if inp.physics:
-        sources["physics"] = list(inp.physics)
-    if params.ground_truth:
-        truth = Path(params.ground_truth)
-        sources.update(gt_smpl=[truth / "smpl.parquet"], gt_joints3d=[truth / "joints3d.parquet"])
-    fill = {"bout": wc.bout, "camset": wc.camset, "cameras": list(rig.names), "fps": fps}
-    write_partition(snakemake.output.partition, partition_tables(sources, fill))

@@ -1,21 +1,8 @@
 """The association result: which 2D detection belongs to which global person, and its Parquet table.
 
-Parquet schema (``kind = "association"``, metadata via :func:`ringcap.io.parquet.write_table`), one row per
-associated detection; detections not in the table were rejected (distractors, strays):
-
-=====================  ==========================  ==================================================================
-column                 Arrow type                  meaning
-=====================  ==========================  ==================================================================
-frame                  int32                       frame index
-person_id              int32                       global person id, 0..P-1 (stable over the bout)
-camera                 dictionary<int32, string>   camera name
-row                    int64                       row index into the bout's :class:`~ringcap.io.keypoints2d.Keypoints2D`
-track_id               int32                       that row's per-view track id (-1 unknown)
-n_views                int32                       views of this person in this frame; 1 = 2D-only, not triangulated
-epipolar_error_px      float32                     mean cost to the other views' detections of this person, px; NaN if 1 view
-reprojection_error_px  float32                     mean reprojection error of the rough triangulation in this view, px;
-                                                   NaN if 1 view
-=====================  ==========================  ==================================================================
+Parquet table ``kind = "association"``, one row per associated detection; detections not in the table were
+rejected (distractors, strays). Columns, units and metadata keys: the contract
+(:data:`ringcap.io.tables.ASSOCIATION_SCHEMA`, documented in docs/formats.md, generated from it).
 """
 
 from __future__ import annotations
@@ -26,23 +13,14 @@ from typing import Any, Mapping
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from ringcap.errors import StageError
-from ringcap.io.parquet import read_metadata, write_table
+from ringcap.io import tables
+from ringcap.io.tables import ASSOCIATION_SCHEMA
 
 KIND = "association"
 
-SCHEMA = pa.schema([
-    ("frame", pa.int32()),
-    ("person_id", pa.int32()),
-    ("camera", pa.dictionary(pa.int32(), pa.string())),
-    ("row", pa.int64()),
-    ("track_id", pa.int32()),
-    ("n_views", pa.int32()),
-    ("epipolar_error_px", pa.float32()),
-    ("reprojection_error_px", pa.float32()),
-])
+SCHEMA = ASSOCIATION_SCHEMA  # the contract's (ringcap.io.tables)
 
 _FIELDS = ("frame", "person_id", "camera", "row", "track_id", "n_views", "epipolar_error_px", "reprojection_error_px")
 _DTYPES = (np.int64, np.int64, str, np.int64, np.int64, np.int64, np.float32, np.float32)
@@ -64,7 +42,7 @@ class Association:
     def __post_init__(self) -> None:
         n = np.asarray(self.frame).reshape(-1).shape[0]
         for name, dtype in zip(_FIELDS, _DTYPES):
-            value = np.array(getattr(self, name), dtype=dtype).reshape(-1)
+            value: np.ndarray = np.array(getattr(self, name), dtype=dtype).reshape(-1)
             if value.shape != (n,):
                 raise ValueError(f"Association.{name} has shape {value.shape}, expected ({n},)")
             value.setflags(write=False)
@@ -106,17 +84,12 @@ class Association:
 def write_association(assoc: Association, path: str | os.PathLike[str],
                       extra_meta: Mapping[str, Any] | None = None) -> None:
     """Write ``assoc`` to Parquet atomically; ``extra_meta`` (bout, config hash, ...) joins the metadata."""
-    write_table(assoc.to_table(), path, kind=KIND, extra={"units": {"epipolar_error_px": "px"}, **(extra_meta or {})})
+    tables.write(assoc.to_table(), path, KIND, {"units": {"epipolar_error_px": "px"}, **(extra_meta or {})})
 
 
 def read_association(path: str | os.PathLike[str]) -> Association:
-    try:
-        meta = read_metadata(path)
-        table = pq.read_table(path)
-    except (OSError, pa.ArrowException) as exc:
-        raise StageError(f"cannot read association table {os.fspath(path)!r}: {exc}") from exc
-    if meta.get("kind", KIND) != KIND:
-        raise StageError(f"{os.fspath(path)!r} holds a {meta.get('kind')!r} table, not {KIND!r}")
+    """Read an ``association`` table (:func:`ringcap.io.tables.read`); raises :class:`StageError` naming the file."""
+    table, _ = tables.read(path, KIND)
     try:
         return Association.from_table(table)
     except StageError as exc:

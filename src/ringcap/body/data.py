@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -157,7 +158,7 @@ def save_body_model(data: BodyModelData, path: str | Path, *, float_dtype: type 
     if path.suffix != ".npz":
         raise ConfigError(f"body model file {path}: expected a .npz path")
     data.validate()
-    arrays = {
+    arrays: dict[str, Any] = {  # Any: savez's **kwds share the signature with allow_pickle: bool
         "v_template": data.v_template.astype(float_dtype),
         "shapedirs": data.shapedirs.astype(float_dtype),
         "posedirs": data.posedirs.astype(float_dtype),

@@ -46,6 +46,15 @@ def axis_angle_to_matrix(rotvec: torch.Tensor) -> torch.Tensor:
 class BodyModel(torch.nn.Module):
     """Torch SMPL-layout body; the model arrays are buffers, so ``.double()`` / ``.to()`` move them."""
 
+    # the buffers registered in __init__ (declared for type checkers: nn.Module's attribute lookup is untyped)
+    v_template: torch.Tensor  # (V, 3) m
+    shapedirs: torch.Tensor  # (V, 3, S)
+    posedirs: torch.Tensor  # (207, V * 3)
+    J_regressor: torch.Tensor  # (24, V)
+    weights: torch.Tensor  # (V, 24)
+    coco_regressor: torch.Tensor  # (17, V)
+    faces: torch.Tensor  # (F, 3) int64
+
     def __init__(self, data: BodyModelData, dtype: torch.dtype = torch.float32) -> None:
         super().__init__()
         self.data = data

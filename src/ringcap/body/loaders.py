@@ -7,6 +7,7 @@ scipy.sparse and a few builtins is refused, so loading a model file cannot run a
 
 from __future__ import annotations
 
+import os
 import pickle
 import warnings
 from pathlib import Path
@@ -43,7 +44,7 @@ def default_body_model_path() -> Path:
     return Path(__file__).resolve().parent / "assets" / SHIPPED_MODEL
 
 
-def load_body_model(path: str | Path | None = None, gender: str = "neutral") -> BodyModelData:
+def load_body_model(path: str | os.PathLike[str] | None = None, gender: str = "neutral") -> BodyModelData:
     """Load a body model in SMPL layout.
 
     Args:

@@ -108,8 +108,8 @@ def postprocess(pred: np.ndarray, r: float, pad: tuple[float, float], image_wh: 
     big = ((boxes[:, 2] - boxes[:, 0]) >= settings.min_box_px) & ((boxes[:, 3] - boxes[:, 1]) >= settings.min_box_px)
     boxes, scores = boxes[big], scores[big]
     xywh = np.concatenate([boxes[:, :2], boxes[:, 2:] - boxes[:, :2]], axis=1)
-    idx = cv2.dnn.NMSBoxes(xywh.tolist(), scores.tolist(), settings.score_threshold, settings.nms_iou)
-    idx = np.asarray(idx, dtype=np.int64).reshape(-1)
+    kept = cv2.dnn.NMSBoxes(xywh.tolist(), scores.tolist(), settings.score_threshold, settings.nms_iou)
+    idx = np.asarray(kept, dtype=np.int64).reshape(-1)
     return boxes[idx].astype(np.float32), scores[idx].astype(np.float32)
 
 
@@ -128,7 +128,7 @@ class Detector:
         boxed, r, pad = letterbox(frame_bgr, self.input_hw, self.settings.letterbox_center)
         if self.settings.channel_order == "rgb":
             boxed = boxed[..., ::-1]
-        blob = boxed.astype(np.float32)
+        blob: np.ndarray = boxed.astype(np.float32)
         if self.settings.mean:
             blob = (blob - np.asarray(self.settings.mean, np.float32)) / np.asarray(self.settings.std, np.float32)
         return np.ascontiguousarray(blob.transpose(2, 0, 1)[None]), r, pad

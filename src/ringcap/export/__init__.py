@@ -1,20 +1,21 @@
-"""Per-bout exports (USD, AMASS .npz, TRC), the table schema registry and the hive-partitioned dataset.
+"""Per-bout exports (USD, AMASS .npz, TRC) and the table-first, hive-partitioned dataset.
 
-Door of the export stage: :func:`export_bout` (settings :class:`ExportSettings`); dataset partitions:
-:func:`write_partition`, :func:`open_dataset_table`; table contract: :func:`validate_table`, :data:`TABLES`.
+Door of the export stage: :func:`export_bout` (settings :class:`ExportSettings`); dataset files:
+:func:`partition_table`, :func:`write_partition_table`, :func:`open_dataset_table`. The table contract
+(:data:`TABLES`, :func:`validate_table`, :func:`formats_markdown`) lives in :mod:`ringcap.io.tables`.
 """
 
-from ringcap.export.dataset import (dataset_card_markdown, open_dataset_table, partition_dir, partition_metadata,
-                                    partition_tables,
-                                    partition_summary, read_stage_table, write_partition)
+from ringcap.export.dataset import (dataset_card_markdown, dataset_kinds, dataset_partitions, open_dataset_table,
+                                    partition_metadata, partition_path, partition_summary, partition_table,
+                                    stage_sources, write_partition_table)
 from ringcap.export.motion import (JointTrack, SmplMotion, joint_tracks_from_joints3d, smpl_motions_from_physics,
                                    smpl_motions_from_table)
-from ringcap.export.schemas import TABLES, TableSpec, formats_markdown, validate_table
 from ringcap.export.stage import ExportSettings, export_bout
+from ringcap.io.tables import TABLES, TableSpec, formats_markdown, validate_table
 
 __all__ = [
-    "TABLES", "ExportSettings", "JointTrack", "SmplMotion", "TableSpec", "dataset_card_markdown", "export_bout",
-    "formats_markdown", "joint_tracks_from_joints3d", "open_dataset_table", "partition_dir", "partition_metadata",
-    "partition_summary", "partition_tables", "read_stage_table", "smpl_motions_from_physics",
-    "smpl_motions_from_table", "validate_table", "write_partition",
+    "TABLES", "ExportSettings", "JointTrack", "SmplMotion", "TableSpec", "dataset_card_markdown", "dataset_kinds",
+    "dataset_partitions", "export_bout", "formats_markdown", "joint_tracks_from_joints3d", "open_dataset_table",
+    "partition_metadata", "partition_path", "partition_summary", "partition_table", "smpl_motions_from_physics",
+    "smpl_motions_from_table", "stage_sources", "validate_table", "write_partition_table",
 ]

@@ -51,4 +51,4 @@ def write_amass_npz(path: str | os.PathLike[str], motion: SmplMotion, *, fps_hz:
     arrays = amass_arrays(motion, fps_hz=fps_hz, gender=gender, body_model=body_model, source=source)
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
-            np.savez(fh, **arrays)
+            np.savez(fh, allow_pickle=False, **arrays)

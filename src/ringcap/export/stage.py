@@ -13,6 +13,7 @@ Files in ``out_dir`` (written beside, then renamed into place):
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 from dataclasses import asdict, dataclass
@@ -118,10 +119,10 @@ def export_bout(out_dir: str | os.PathLike[str], *, bout: str, camset: str, fps_
             "body_model": body.name if motions else None, "ringcap_version": ringcap.__version__,
             **dict(metadata or {})}
     with atomic_directory(out_dir) as tmp:
-        trc = {"fps_hz": fps_hz, "units": settings.trc_units, "up_axis": settings.trc_up_axis}
+        trc = functools.partial(write_trc, fps_hz=fps_hz, units=settings.trc_units, up_axis=settings.trc_up_axis)
         for track in joints:
             name = f"person{track.person_id}_coco17.trc"
-            write_trc(tmp / name, track.points, track.frame, track.joint_names, **trc)
+            trc(tmp / name, track.points, track.frame, track.joint_names)
             files["trc"].append(name)
         gender = settings.amass_gender or body.gender
         for these, source, suffix in ((motions, smpl_source, ""), (physics_motions, "physics", "_physics")):
@@ -135,7 +136,7 @@ def export_bout(out_dir: str | os.PathLike[str], *, bout: str, camset: str, fps_
                 write_amass_npz(tmp / name, motion, fps_hz=fps_hz, gender=gender, body_model=body.name, source=source)
                 files["amass"].append(name)
                 name = f"person{motion.person_id}{suffix}_smpl24.trc"
-                write_trc(tmp / name, smpl24_joints(body, motion), motion.frame, SMPL24, **trc)
+                trc(tmp / name, smpl24_joints(body, motion), motion.frame, SMPL24)
                 files["trc"].append(name)
         summary = {**info, "settings": asdict(settings), "files": files,
                    "world_frame": "metres, Z up", "trc_frame": f"{settings.trc_up_axis} up"}

@@ -6,7 +6,7 @@ Formats (``fmt``), each holding every camera of the rig in one file:
 
     [cam01]
     name = "cam01"
-    size = [1088, 1920]                  # [w, h] px (Pose2Sim writes floats)
+    size = [1088, 1920]                  # [w, h] px (Pose2Sim writes floats); or image_size
     matrix = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]
     distortions = [k1, k2, p1, p2]       # 4 or 5 (k3) values, OpenCV order
     rotation = [rx, ry, rz]              # Rodrigues vector, world -> camera
@@ -21,8 +21,8 @@ Formats (``fmt``), each holding every camera of the rig in one file:
     units: m                  # optional: m | cm | mm
     cameras:                  # a list of camera mappings, or a mapping name -> camera mapping
       - name: cam01
-        image_size: [w, h]    # px
-        K: [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]   # or camera_matrix
+        image_size: [w, h]    # px; or size, imageSize, imgSize, resolution, or image_width + image_height
+        K: [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]   # or camera_matrix; flat (9) row-major also
         dist: [k1, k2, p1, p2, k3]                 # or dist_coeffs; 0, 4, 5, 8, 12 or 14 values
         R: [[...], [...], [...]]                   # world -> camera; or rvec: [rx, ry, rz]
         t: [tx, ty, tz]                            # or tvec; world -> camera
@@ -37,14 +37,27 @@ coefficients are divided by 64 too, and only video cameras are kept (``model`` n
 ``viewrotation`` of 90, 180 or 270 rotates the image clockwise by that angle (assumed direction, not checked
 against a QTM file with rotated cameras).
 
-``"shelf_json"`` - the Shelf / Campus benchmark calibration as VoxelPose and mmpose ship it (read, write). A mapping
-camera index -> camera; per camera ``R`` (world -> camera) and either VoxelPose's ``T`` (3, 1): the camera
-*centre* in the world (their projection is ``R @ (X - T)``), or ``t``: an OpenCV world -> camera translation;
-intrinsics as ``fx, fy, cx, cy`` or ``K``; distortion as ``k`` [[k1], [k2], [k3]] and ``p`` [[p1], [p2]] or a flat
-``distCoeff`` (OpenCV order). VoxelPose's files carry no units (they are mm) and no image size; ringcap writes
-``units`` and ``image_size`` into each camera entry, keys VoxelPose ignores. Without an ``image_size`` the size
-comes from the ``image_size`` argument, else from the benchmark the file name names (Shelf 1032x776, Campus
-360x288).
+``"shelf_json"`` - the Shelf / Campus benchmark calibration as VoxelPose, mmpose and 4D Association ship it (read,
+write). A mapping camera index -> camera, in one of these layouts:
+
+- VoxelPose / mmpose: ``R`` (3, 3) world -> camera and ``T`` (3, 1), the camera *centre* in the world (their
+  projection is ``R @ (X - T)``), or ``t``: an OpenCV world -> camera translation; intrinsics as ``fx, fy, cx, cy``
+  or ``K``; distortion as ``k`` [[k1], [k2], [k3]] and ``p`` [[p1], [p2]] or a flat ``distCoeff`` (OpenCV order).
+  VoxelPose's files carry no units (they are mm) and no image size.
+- 4D Association (``data/shelf/calibration.json`` of its repository, and what its ``SerializeCameras`` writes): flat
+  ``K`` (9, row-major), flat ``RT`` (12: the 3x4 ``[R | t]`` row-major, world -> camera) or ``R`` (9 flat, or a
+  Rodrigues 3-vector) with ``T`` (3), here the world -> camera *translation*, as in OpenCV; ``imgSize`` [w, h];
+  optional flat ``distCoeff`` (OpenCV order; none: no distortion); ``rectifyAlpha`` is how it rectifies its
+  images, not part of the camera, and is ignored. An entry with ``RT``, ``imgSize`` or ``rectifyAlpha`` is read
+  this way, so its ``T`` is a translation; without them ``T`` is VoxelPose's centre.
+
+ringcap writes the VoxelPose layout plus ``units`` and ``image_size`` in each camera entry, keys VoxelPose ignores.
+Without an image size in the file the size comes from the ``image_size`` argument, else from the benchmark the
+file name names (Shelf 1032x776, Campus 360x288).
+
+Image size: every reader refuses a camera whose size is missing (with no ``image_size`` argument to fill in) or not
+positive, naming the file, the camera and the keys it looked for. ``image_size`` is one (w, h) for every camera, or
+a mapping camera name -> (w, h) (ingest passes its videos' sizes, so a bout with videos needs none in the file).
 
 Units: every reader returns metres. A declared unit (``units`` / ``unit`` key) is honoured; otherwise the camera
 centres decide: beyond 100 in magnitude the file is taken as millimetres (a boxing rig stands within ~20 m).
@@ -81,18 +94,35 @@ MM_DETECTION_THRESHOLD = 100.0  # a camera centre farther than this from the ori
 BENCHMARK_IMAGE_SIZES = {"shelf": (1032, 776), "campus": (360, 288)}  # (w, h) px of the public benchmarks
 QCA_SUBPIXELS = 64.0  # Qualisys sensor units per pixel
 
+# What each reader takes, for the errors that refuse a file (a user who brings another layout learns which exist).
+LAYOUTS = {
+    "toml": "Pose2Sim / anipose TOML: one table per camera with matrix (3x3), distortions, rotation (Rodrigues), "
+            "translation, size [w, h]",
+    "opencv_yaml": "plain YAML: cameras (a list or a mapping), each with K or camera_matrix, dist or dist_coeffs, "
+                   "R or rvec, t or tvec, image_size [w, h]",
+    "opencv_json": "plain JSON: cameras (a list or a mapping), each with K or camera_matrix, dist or dist_coeffs, "
+                   "R or rvec, t or tvec, image_size [w, h]",
+    "qca": "Qualisys QTM calibration XML (.qca.txt)",
+    "shelf_json": "a mapping camera -> {R (3x3) + T (3x1 centre, mm) or t, fx fy cx cy or K, k + p or distCoeff} "
+                  "(VoxelPose / mmpose Shelf and Campus), or {K (9), RT (12: [R | t] row-major), imgSize [w, h], "
+                  "distCoeff} (4D Association)",
+}
+IMAGE_SIZE_KEYS = ("image_size", "size", "imageSize", "imgSize", "resolution")  # [w, h] px
+IMAGE_SIZE_PAIRS = (("image_width", "image_height"), ("width", "height"))  # separate w and h keys (px)
+
 CameraEntry = dict[str, Any]  # name, K, dist, R, t (file units), image_size: what _build_rig turns into Cameras
 Parsed = tuple[list[CameraEntry], str | None]  # the entries and the declared length unit (None: undeclared)
-ImageSize = tuple[int, int] | None
+ImageSize = tuple[int, int] | Mapping[str, tuple[int, int]] | None  # one size for all cameras, or per camera name
 
 
 # --- public API -------------------------------------------------------------------------------------------------
 def read_calibration(path: str | os.PathLike[str], fmt: str | None = None, *, image_size: ImageSize = None) -> Rig:
     """Read a calibration file into a validated rig in metres.
 
-    ``fmt`` is one of :data:`FORMATS`, or None to detect it from the suffix and content. ``image_size`` (w, h) px
-    fills in for formats that may lack one (shelf_json). Raises :class:`CalibrationError` naming the file, the
-    camera and the cause.
+    ``fmt`` is one of :data:`FORMATS`, or None to detect it from the suffix and content. ``image_size`` (w, h) px,
+    or a mapping camera name -> (w, h), fills in for cameras whose entry has no size. Raises
+    :class:`CalibrationError` naming the file, the camera and the cause (and, for a layout it cannot read, the
+    layouts it reads).
     """
     path = Path(path)
     if not path.is_file():
@@ -104,7 +134,8 @@ def read_calibration(path: str | os.PathLike[str], fmt: str | None = None, *, im
         entries, declared_unit = _READERS[fmt](path.read_text(encoding="utf-8"), path, image_size)
     except (KeyError, IndexError, TypeError, ValueError, AttributeError, ET.ParseError, yaml.YAMLError) as exc:
         # ValueError covers JSON, TOML and Unicode decoding errors
-        raise CalibrationError(f"{path}: not a readable {fmt} calibration ({type(exc).__name__}: {exc})") from exc
+        raise CalibrationError(f"{path}: not a readable {fmt} calibration ({type(exc).__name__}: {exc}); "
+                               f"{_layouts_read(fmt)}") from exc
     return _build_rig(entries, declared_unit, path)
 
 
@@ -215,8 +246,44 @@ def _pick(entry: Mapping[str, Any], *keys: str) -> Any:
     raise KeyError(" or ".join(keys))
 
 
-def _camera_error(path: Path, name: object, exc: Exception) -> CalibrationError:
-    return CalibrationError(f"{path}: camera {name!r}: {type(exc).__name__}: missing or malformed {exc}")
+def _layouts_read(fmt: str) -> str:
+    """The layout ``fmt`` reads and the other formats, for an error that refuses a file."""
+    others = ", ".join(f for f in FORMATS if f != fmt)
+    return f"the {fmt} layout ringcap reads: {LAYOUTS[fmt]} (other formats, by fmt=: {others})"
+
+
+def _camera_error(path: Path, name: object, exc: Exception, fmt: str) -> CalibrationError:
+    return CalibrationError(f"{path}: camera {name!r}: {type(exc).__name__}: missing or malformed {exc}; "
+                            f"{_layouts_read(fmt)}")
+
+
+def _image_size(cam: Mapping[str, Any], name: str, path: Path, fallback: ImageSize) -> tuple[int, int]:
+    """(w, h) px of a camera entry under any common key, else from ``fallback``; refuses a missing or empty size."""
+    size: Any = None
+    for key in IMAGE_SIZE_KEYS:
+        if key in cam:
+            size, where = cam[key], f"key {key!r}"
+            break
+    else:
+        pair = next((p for p in IMAGE_SIZE_PAIRS if p[0] in cam and p[1] in cam), None)
+        if pair is not None:
+            size, where = (cam[pair[0]], cam[pair[1]]), f"keys {pair[0]!r}, {pair[1]!r}"
+        elif isinstance(fallback, Mapping):
+            size, where = fallback.get(name), "the image sizes given for the cameras"
+        else:
+            size, where = fallback, "the image_size given"
+    if size is None:
+        keys = ", ".join([*IMAGE_SIZE_KEYS, *(" + ".join(p) for p in IMAGE_SIZE_PAIRS)])
+        raise CalibrationError(f"{path}: camera {name!r}: no image size (looked for {keys}); add one [w, h] px "
+                               f"to the file, or pass image_size (ingest takes it from the bout's videos)")
+    try:
+        width, height = (float(v) for v in np.asarray(size, dtype=np.float64).reshape(2))
+    except (TypeError, ValueError) as exc:
+        raise CalibrationError(f"{path}: camera {name!r}: image size from {where} is not [w, h] ({size!r})") from exc
+    if not (width > 0 and height > 0 and width.is_integer() and height.is_integer()):
+        raise CalibrationError(f"{path}: camera {name!r}: image size from {where} must be positive whole pixels, "
+                               f"got {width:g} x {height:g}")
+    return int(width), int(height)
 
 
 # --- TOML (Pose2Sim / anipose) ------------------------------------------------------------------------------------
@@ -234,9 +301,9 @@ def _read_toml(text: str, path: Path, image_size: ImageSize) -> Parsed:
                                        f"(ringcap's model is pinhole + OpenCV distortion)")
             entries.append({"name": name, "K": cam["matrix"], "dist": cam.get("distortions", []),
                             "R": _rotation(cam, "rotation_matrix", "rotation"), "t": cam["translation"],
-                            "image_size": tuple(cam["size"]) if "size" in cam else image_size or (0, 0)})
+                            "image_size": _image_size(cam, name, path, image_size)})
         except (KeyError, TypeError, ValueError) as exc:
-            raise _camera_error(path, name, exc) from exc
+            raise _camera_error(path, name, exc, "toml") from exc
     unit = meta.get("units", meta.get("unit")) if isinstance(meta, dict) else None
     return entries, unit
 
@@ -254,7 +321,7 @@ def _write_toml(rig: Rig, path: Path) -> str:
 
 
 # --- plain YAML / JSON ----------------------------------------------------------------------------------------------
-def _read_opencv(data: Any, path: Path, image_size: ImageSize) -> Parsed:
+def _read_opencv(data: Any, path: Path, image_size: ImageSize, fmt: str) -> Parsed:
     unit = None
     cams = data
     if isinstance(data, dict):
@@ -267,19 +334,18 @@ def _read_opencv(data: Any, path: Path, image_size: ImageSize) -> Parsed:
         try:
             entries.append({"name": name, "K": _pick(cam, "K", "camera_matrix"),
                             "dist": cam.get("dist", cam.get("dist_coeffs", [])), "R": _rotation(cam, "R", "rvec"),
-                            "t": _pick(cam, "t", "tvec"),
-                            "image_size": tuple(cam["image_size"]) if "image_size" in cam else image_size or (0, 0)})
+                            "t": _pick(cam, "t", "tvec"), "image_size": _image_size(cam, name, path, image_size)})
         except (KeyError, TypeError, ValueError) as exc:
-            raise _camera_error(path, name, exc) from exc
+            raise _camera_error(path, name, exc, fmt) from exc
     return entries, unit
 
 
 def _read_opencv_yaml(text: str, path: Path, image_size: ImageSize) -> Parsed:
-    return _read_opencv(yaml.safe_load(text), path, image_size)
+    return _read_opencv(yaml.safe_load(text), path, image_size, "opencv_yaml")
 
 
 def _read_opencv_json(text: str, path: Path, image_size: ImageSize) -> Parsed:
-    return _read_opencv(json.loads(text), path, image_size)
+    return _read_opencv(json.loads(text), path, image_size, "opencv_json")
 
 
 def _opencv_doc(rig: Rig) -> dict[str, Any]:
@@ -294,7 +360,25 @@ def _write_opencv_json(rig: Rig, path: Path) -> str:
     return json.dumps(_opencv_doc(rig), indent=2) + "\n"
 
 
-# --- Shelf / Campus (VoxelPose layout) ------------------------------------------------------------------------------
+# --- Shelf / Campus (VoxelPose, mmpose and 4D Association layouts) --------------------------------------------------
+FOUR_D_ASSOCIATION_KEYS = ("RT", "imgSize", "rectifyAlpha")  # any of them: a 4D Association entry (T: translation)
+
+
+def _shelf_extrinsics(cam: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """R (3, 3) and t (3,) world -> camera, file units, of a Shelf / Campus entry in any of its layouts."""
+    if "RT" in cam:  # 4D Association: [R | t] (3, 4) row-major
+        Rt = np.asarray(cam["RT"], dtype=np.float64).reshape(3, 4)
+        return Rt[:, :3].copy(), Rt[:, 3].copy()
+    flat = np.asarray(_pick(cam, "R", "RT"), dtype=np.float64).reshape(-1)
+    R = cv2.Rodrigues(flat.reshape(3, 1))[0] if flat.size == 3 else flat.reshape(3, 3)  # 4DA allows a 3-vector
+    if "t" in cam:
+        return R, np.asarray(cam["t"], dtype=np.float64).reshape(3)
+    T = np.asarray(cam["T"], dtype=np.float64).reshape(3)
+    if any(key in cam for key in FOUR_D_ASSOCIATION_KEYS):  # 4D Association's T is OpenCV's translation
+        return R, T
+    return R, -R @ T  # VoxelPose: T is the camera centre
+
+
 def _read_shelf_json(text: str, path: Path, image_size: ImageSize) -> Parsed:
     data = json.loads(text)
     top_unit = data.get("units", data.get("unit"))
@@ -305,7 +389,7 @@ def _read_shelf_json(text: str, path: Path, image_size: ImageSize) -> Parsed:
             continue
         name = str(cam.get("name", key))
         try:
-            K = (np.asarray(cam["K"], dtype=np.float64) if "K" in cam else
+            K = (np.asarray(cam["K"], dtype=np.float64).reshape(3, 3) if "K" in cam else
                  np.array([[cam["fx"], 0.0, cam["cx"]], [0.0, cam["fy"], cam["cy"]], [0.0, 0.0, 1.0]], dtype=float))
             if "distCoeff" in cam or "dist" in cam:
                 dist = np.asarray(_pick(cam, "distCoeff", "dist"), dtype=np.float64).reshape(-1)
@@ -313,23 +397,17 @@ def _read_shelf_json(text: str, path: Path, image_size: ImageSize) -> Parsed:
                 k = np.asarray(cam.get("k", [0.0, 0.0, 0.0]), dtype=np.float64).reshape(-1)
                 p = np.asarray(cam.get("p", [0.0, 0.0]), dtype=np.float64).reshape(-1)
                 dist = np.array([k[0], k[1], p[0], p[1], k[2] if k.size > 2 else 0.0])
-            R = np.asarray(cam["R"], dtype=np.float64).reshape(3, 3)
-            if "t" in cam:
-                t = np.asarray(cam["t"], dtype=np.float64).reshape(3)
-            else:  # VoxelPose: T is the camera centre
-                t = -R @ np.asarray(cam["T"], dtype=np.float64).reshape(3)
-            if "image_size" in cam:
-                size = tuple(cam["image_size"])
-            elif image_size is not None:
-                size = tuple(image_size)
-            elif benchmark is not None:
+            R, t = _shelf_extrinsics(cam)
+            has_size = any(k in cam for k in IMAGE_SIZE_KEYS) or any(a in cam and b in cam for a, b in IMAGE_SIZE_PAIRS)
+            fallback = image_size.get(name) if isinstance(image_size, Mapping) else image_size
+            if not has_size and fallback is None and benchmark is not None:
                 size = BENCHMARK_IMAGE_SIZES[benchmark]
-                logger.info("%s: camera %r has no image_size; using the %s benchmark's %dx%d", path, name,
+                logger.info("%s: camera %r has no image size; using the %s benchmark's %dx%d", path, name,
                             benchmark, *size)
             else:
-                raise CalibrationError(f"{path}: camera {name!r}: no image_size in the file; pass image_size=(w, h)")
+                size = _image_size(cam, name, path, image_size)
         except (KeyError, IndexError, TypeError, ValueError) as exc:
-            raise _camera_error(path, name, exc) from exc
+            raise _camera_error(path, name, exc, "shelf_json") from exc
         units.add(cam.get("units", cam.get("unit", top_unit)))
         entries.append({"name": name, "K": K, "dist": dist, "R": R, "t": t, "image_size": size})
     if len(units) > 1:
@@ -361,6 +439,14 @@ _QCA_INTRINSICS = ("focalLengthU", "focalLengthV", "centerPointU", "centerPointV
                    "radialDistortion2", "radialDistortion3", "tangentalDistortion1", "tangentalDistortion2")
 
 
+def _xml_number(element: ET.Element, key: str) -> float:
+    """Attribute ``key`` of a QCA element as a number; KeyError naming it when absent."""
+    value = element.get(key)
+    if value is None:
+        raise KeyError(f"{element.tag}.{key}")
+    return float(value)
+
+
 def _rotate_view_clockwise(entry: CameraEntry) -> CameraEntry:
     """The same camera with its image turned 90 degrees clockwise: pixel (u, v) -> (h - 1 - v, u)."""
     K, dist = np.asarray(entry["K"]), np.array(entry["dist"], dtype=np.float64)
@@ -385,7 +471,7 @@ def _read_qca(text: str, path: Path, image_size: ImageSize) -> Parsed:
             if fov is None or intr is None or tr is None:
                 raise CalibrationError(f"{path}: camera {name!r}: lacks fov_video, intrinsic or transform")
             left, top = float(fov.get("left", 0)), float(fov.get("top", 0))
-            width, height = float(fov.get("right")) - left + 1, float(fov.get("bottom")) - top + 1
+            width, height = _xml_number(fov, "right") - left + 1, _xml_number(fov, "bottom") - top + 1
             res = cam.get("video_resolution")
             scale = min(1.0, float(res.rstrip("p")) / 1080.0) if res else 1.0
             px = {key: float(intr.get(key, 0.0)) / QCA_SUBPIXELS for key in _QCA_INTRINSICS}  # sub-pixels -> px
@@ -393,9 +479,9 @@ def _read_qca(text: str, path: Path, image_size: ImageSize) -> Parsed:
                           [0.0, px["focalLengthV"] * scale, (px["centerPointV"] - top) * scale], [0.0, 0.0, 1.0]])
             dist = np.array([px["radialDistortion1"], px["radialDistortion2"], px["tangentalDistortion1"],
                              px["tangentalDistortion2"], px["radialDistortion3"]])
-            rows = np.array([[float(tr.get(f"r{i}{j}")) for j in (1, 2, 3)] for i in (1, 2, 3)])
+            rows = np.array([[_xml_number(tr, f"r{i}{j}") for j in (1, 2, 3)] for i in (1, 2, 3)])
             R = np.diag([1.0, -1.0, -1.0]) @ rows  # Qualisys camera looks down -Z with Y up; OpenCV: +Z, Y down
-            position_mm = np.array([float(tr.get(axis)) for axis in ("x", "y", "z")])
+            position_mm = np.array([_xml_number(tr, axis) for axis in ("x", "y", "z")])
             entry: CameraEntry = {"name": name, "K": K, "dist": dist, "R": R, "t": -R @ position_mm,
                                   "image_size": (round(width * scale), round(height * scale))}
             rotation = int(float(cam.get("viewrotation", 0))) % 360
@@ -403,8 +489,8 @@ def _read_qca(text: str, path: Path, image_size: ImageSize) -> Parsed:
                 raise CalibrationError(f"{path}: camera {name!r}: viewrotation {rotation} is not a multiple of 90")
             for _ in range(rotation // 90):
                 entry = _rotate_view_clockwise(entry)
-        except (TypeError, ValueError) as exc:
-            raise _camera_error(path, name, exc) from exc
+        except (KeyError, TypeError, ValueError) as exc:
+            raise _camera_error(path, name, exc, "qca") from exc
         entries.append(entry)
     entries.sort(key=lambda e: _natural_key(e["name"]))
     return entries, "mm"

@@ -172,5 +172,5 @@ def mask_box(mask: np.ndarray) -> tuple[float, float, float, float]:
     cols = np.nonzero(mask.any(axis=0))[0]
     rows = np.nonzero(mask.any(axis=1))[0]
     if len(cols) == 0:
-        return (np.nan,) * 4  # type: ignore[return-value]
+        return np.nan, np.nan, np.nan, np.nan
     return cols[0] - 0.5, rows[0] - 0.5, cols[-1] + 0.5, rows[-1] + 0.5

@@ -183,7 +183,7 @@ def _coco_frame_of_images(images: Any, path: Path) -> dict[int, int]:
         if not isinstance(image, dict) or "id" not in image:
             raise StageError(f"{os.fspath(path)!r}: images[{i}] lacks 'id'")
         if "frame_id" in image or "frame" in image:
-            out[int(image["id"])] = int(image.get("frame_id", image.get("frame")))
+            out[int(image["id"])] = int(image["frame_id"] if "frame_id" in image else image["frame"])
         elif "file_name" in image:
             out[int(image["id"])] = frame_from_filename(image["file_name"])
         else:
@@ -221,7 +221,8 @@ def read_coco_keypoints_json(path: str | os.PathLike[str], camera: str) -> Keypo
             raise StageError(f"{os.fspath(path)!r}: record {i} lacks 'keypoints'")
         trip = _triplets(rec["keypoints"], path, f"record {i} keypoints")
         if len(trip) != N_JOINTS:
-            raise StageError(f"{os.fspath(path)!r}: record {i} has {len(trip)} keypoints, expected {N_JOINTS} (COCO-17)")
+            raise StageError(f"{os.fspath(path)!r}: record {i} has {len(trip)} keypoints, "
+                             f"expected {N_JOINTS} (COCO-17)")
         if "frame" in rec:
             frames[i] = int(rec["frame"])
         elif "image_id" in rec:

@@ -3,21 +3,8 @@
 One row is one detection (one person box in one camera image at one frame); frames are ragged (any number of
 detections per camera and frame) and flattened to rows. Joints are COCO17 (:data:`ringcap.joints.COCO17`).
 
-Parquet schema (``kind = "keypoints2d"``, metadata via :func:`ringcap.io.parquet.write_table`):
-
-==============  ===================================  ==============================================================
-column          Arrow type                           meaning
-==============  ===================================  ==============================================================
-frame           int32                                frame index in the bout's synchronized timeline
-camera          dictionary<int32, string>            camera name (``Rig`` name)
-track_id        int32                                per-view track id; -1 = unknown (no tracker ran)
-x_px            fixed_size_list<float32>[17]         distorted image x per COCO17 joint, px; NaN where missing
-y_px            fixed_size_list<float32>[17]         distorted image y per COCO17 joint, px; NaN where missing
-confidence      fixed_size_list<float32>[17]         detector confidence per joint in [0, 1]; 0 where missing or
-                                                     hidden (a box behind another person)
-box_x0_px ...   float32 (box_x0/y0/x1/y1_px)         person box (x0, y0, x1, y1), px
-==============  ===================================  ==============================================================
-
+Parquet table ``kind = "keypoints2d"``: its columns, units and metadata keys are the contract's
+(:data:`ringcap.io.tables.KEYPOINTS2D_SCHEMA`, documented in docs/formats.md, generated from it).
 The metadata also records ``joint_names`` (COCO17) and ``units``; callers add bout, fps and camera set.
 """
 
@@ -29,25 +16,16 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from ringcap.errors import StageError
-from ringcap.io.parquet import read_metadata, write_table
+from ringcap.io import tables
+from ringcap.io.tables import BOX_COLUMNS, KEYPOINTS2D_SCHEMA
 from ringcap.joints import COCO17
 
 N_JOINTS = len(COCO17)
 KIND = "keypoints2d"
-BOX_COLUMNS = ("box_x0_px", "box_y0_px", "box_x1_px", "box_y1_px")
 
-SCHEMA = pa.schema([
-    ("frame", pa.int32()),
-    ("camera", pa.dictionary(pa.int32(), pa.string())),
-    ("track_id", pa.int32()),
-    ("x_px", pa.list_(pa.float32(), N_JOINTS)),
-    ("y_px", pa.list_(pa.float32(), N_JOINTS)),
-    ("confidence", pa.list_(pa.float32(), N_JOINTS)),
-    *[(name, pa.float32()) for name in BOX_COLUMNS],
-])
+SCHEMA = KEYPOINTS2D_SCHEMA  # the contract's (ringcap.io.tables)
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -210,18 +188,12 @@ def write_keypoints2d(kp: Keypoints2D, path: str | os.PathLike[str],
     meta: dict[str, Any] = {"joint_names": list(COCO17), "units": {"x_px": "px", "y_px": "px", "box": "px"},
                             "image_coordinates": "distorted"}
     meta.update(extra_meta or {})
-    write_table(kp.to_table(), path, kind=KIND, extra=meta)
+    tables.write(kp.to_table(), path, KIND, meta)
 
 
 def read_keypoints2d(path: str | os.PathLike[str]) -> Keypoints2D:
-    """Read a table written by :func:`write_keypoints2d`; raises :class:`StageError` naming the file otherwise."""
-    try:
-        meta = read_metadata(path)
-        table = pq.read_table(path)
-    except (OSError, pa.ArrowException) as exc:
-        raise StageError(f"cannot read keypoints2d table {os.fspath(path)!r}: {exc}") from exc
-    if meta.get("kind", KIND) != KIND:
-        raise StageError(f"{os.fspath(path)!r} holds a {meta.get('kind')!r} table, not {KIND!r}")
+    """Read a ``keypoints2d`` table (:func:`ringcap.io.tables.read`); raises :class:`StageError` naming the file."""
+    table, meta = tables.read(path, KIND)
     names = meta.get("joint_names")
     if names is not None and tuple(names) != COCO17:
         raise StageError(f"{os.fspath(path)!r}: joint_names are not COCO17")

@@ -8,6 +8,7 @@ this module adds what a schema cannot say (unique ids, per-camera maps naming kn
 from __future__ import annotations
 
 import csv
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +40,7 @@ class Bout:
     ground_truth: str | None
     camera_sets: tuple[str, ...]
     row: int  # 1-based row in the sheet, for messages
+    floor: str | None = None  # the floor in the calibration's world: `z=<m>` or `nx,ny,nz,d` (ringcap.ground)
 
     def camset_cameras(self, camset: str, camera_sets: Mapping[str, list[str]]) -> tuple[str, ...]:
         """The cameras of ``camset`` for this bout (an empty set definition means all cameras)."""
@@ -190,11 +192,17 @@ def _make_bout(record: dict[str, Any], row: int, label: str, camera_sets: Mappin
         calibration_format=record["calibration_format"], fps=float(record["fps"]),
         frame_offsets=_offsets(record["frame_offsets"], cameras, f"{label}, column 'frame_offsets'"),
         n_boxers=int(record["n_boxers"]), ground_truth=record["ground_truth"] or None, camera_sets=sets, row=row,
+        floor=record.get("floor") or None,
     )
 
 
 def validate_config(config: dict[str, Any], schema: Mapping[str, Any]) -> dict[str, Any]:
-    """Validate ``config`` against the config schema and fill top-level and section defaults in place."""
+    """Validate ``config`` against the config schema and fill top-level and section defaults in place.
+
+    Strings where the schema declares a number, integer, boolean or null are converted first (see
+    :func:`coerce_by_schema`): that is how Snakemake's ``--config 'physics={floor_z_m: -0.13}'`` delivers them.
+    """
+    coerce_by_schema(config, schema)
     validator = jsonschema.Draft202012Validator(schema)
     errors = sorted(validator.iter_errors(config), key=lambda e: list(e.path))
     if errors:
@@ -203,6 +211,58 @@ def validate_config(config: dict[str, Any], schema: Mapping[str, Any]) -> dict[s
         raise ConfigError(f"config key {key!r}: {err.message}")
     _fill_object_defaults(config, schema)
     return config
+
+
+_TRUE, _FALSE, _NULL = ("true", "yes", "on"), ("false", "no", "off"), ("null", "~", "none", "")
+
+
+def _from_string(text: str, types: list[str]) -> Any:
+    """``text`` as the first of ``types`` (JSON-schema names) it spells exactly, else ``text`` unchanged."""
+    word = text.strip().lower()
+    for kind in types:
+        if kind == "string":
+            return text
+        if kind == "null" and word in _NULL:
+            return None
+        if kind == "boolean" and word in _TRUE + _FALSE:
+            return word in _TRUE
+        if kind == "integer":
+            try:
+                return int(word)
+            except ValueError:
+                pass
+        if kind == "number":
+            try:
+                number = float(word)
+            except ValueError:
+                continue
+            if math.isfinite(number):
+                return number
+    return text
+
+
+def coerce_by_schema(value: Any, schema: Mapping[str, Any]) -> Any:
+    """Convert, in place where ``value`` is a container, strings to the types ``schema`` declares for them.
+
+    Snakemake parses ``--config key=value`` with ``int``, ``float``, then YAML's BaseLoader, which keeps every
+    scalar of a nested value a string (``physics={floor_z_m: -0.13}`` gives ``{'floor_z_m': '-0.13'}``); this
+    undoes that by the schema's ``type`` (number, integer, boolean, null; lists of them), through ``properties``,
+    ``additionalProperties`` and ``items``. A string that spells none of the declared types is left for the
+    validator to refuse. (Snakemake itself refuses dotted keys such as ``physics.floor_z_m=-0.13``.)
+    """
+    declared = schema.get("type")
+    types = [declared] if isinstance(declared, str) else list(declared or [])
+    if isinstance(value, str) and types and "string" not in types:
+        return _from_string(value, types)
+    if isinstance(value, dict):
+        props, extra = schema.get("properties", {}), schema.get("additionalProperties")
+        for key, item in value.items():
+            sub = props.get(key, extra if isinstance(extra, dict) else None)
+            if sub is not None:
+                value[key] = coerce_by_schema(item, sub)
+    elif isinstance(value, list) and isinstance(schema.get("items"), dict):
+        value[:] = [coerce_by_schema(item, schema["items"]) for item in value]
+    return value
 
 
 def _fill_object_defaults(value: dict[str, Any], schema: Mapping[str, Any]) -> None:

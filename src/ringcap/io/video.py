@@ -36,6 +36,15 @@ def _open(path: str | os.PathLike[str], camera: str | None) -> cv2.VideoCapture:
     return cap
 
 
+def video_size(path: str | os.PathLike[str], camera: str | None = None) -> tuple[int, int]:
+    """(width, height) px that the container of ``path`` declares, without decoding (see :func:`probe_video`)."""
+    cap = _open(path, camera)
+    try:
+        return int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+    finally:
+        cap.release()
+
+
 def probe_video(path: str | os.PathLike[str], camera: str | None = None) -> VideoInfo:
     """Decode every frame of ``path`` and report what was found.
 

@@ -1,7 +1,7 @@
-"""The demo models: networks (:mod:`ringcap.models.nets`), training data from synthetic bouts
-(:mod:`ringcap.models.data`), training scripts (``python -m ringcap.models.train_detector`` / ``train_pose``) and
-the shipped ONNX files in ``assets/`` (see ``assets/PROVENANCE.md``). At stage time only :func:`resolve_model_path`
-(which finds a configured model) and the ONNX files are used."""
+"""The shipped demo models: the ONNX files in ``assets/`` (see ``assets/PROVENANCE.md``) and
+:func:`resolve_model_path`, which finds a configured model. The tools that trained them live in
+:mod:`ringcap.training` (``python -m ringcap.training.train_detector`` / ``train_pose``); this package imports no
+other ringcap stage, so :mod:`ringcap.detect` and :mod:`ringcap.pose2d` can use it without a cycle."""
 
 from pathlib import Path
 

@@ -13,18 +13,18 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from ringcap.associate import Association, read_association
 from ringcap.body import BodyModelData, load_body_model
 from ringcap.cameras import Rig
-from ringcap.fit.result import SMPLFit
+from ringcap.fit.result import SMPLFit, read_smpl_fit
 from ringcap.errors import StageError
+from ringcap.io import tables
 from ringcap.io.calibration import read_calibration
 from ringcap.io.keypoints2d import Keypoints2D, read_camera_set
-from ringcap.io.parquet import read_metadata
 from ringcap.joints import COCO17
-from ringcap.triangulate.stage import KIND as JOINTS3D_KIND, Joints3D, Source
+from ringcap.triangulate.stage import Joints3D, Source
+from ringcap.triangulate.table import read_joints3d
 
 PathLike = str | os.PathLike[str]
 N_JOINTS = len(COCO17)
@@ -73,43 +73,6 @@ class BoutData:
         return entry.get("video"), int(entry.get("offset_frames") or 0)
 
 
-def _fixed(table: pa.Table, name: str, dtype: type) -> np.ndarray:
-    col = table.column(name).combine_chunks()
-    return col.flatten().to_numpy(zero_copy_only=False).astype(dtype).reshape(len(table), -1)
-
-
-def read_joints3d(path: PathLike, bout: str | None = None) -> Joints3D:
-    """A triangulation table (``kind = "joints3d"``) back into a dense :class:`Joints3D` (frames min..max)."""
-    try:
-        meta = read_metadata(path)
-        table = pq.read_table(path)
-    except (OSError, pa.ArrowException) as exc:
-        raise StageError(f"cannot read joints3d table {os.fspath(path)!r}: {exc}", bout=bout) from exc
-    if meta.get("kind") != JOINTS3D_KIND:
-        raise StageError(f"{os.fspath(path)!r} holds a {meta.get('kind')!r} table, not {JOINTS3D_KIND!r}", bout=bout)
-    cameras = tuple(meta.get("cameras", ()))
-    frame = table.column("frame").to_numpy().astype(np.int64)
-    person = table.column("person_id").to_numpy().astype(np.int64)
-    if len(table) == 0:
-        empty = np.zeros((0, 0, N_JOINTS))
-        return Joints3D(np.zeros(0, np.int64), np.zeros(0, np.int64), cameras, empty[..., None].repeat(3, -1),
-                        empty, np.zeros((0, 0, N_JOINTS, len(cameras)), bool), empty.astype(np.int8))
-    frames = np.arange(frame.min(), frame.max() + 1)
-    persons = np.unique(person)
-    ti, pi = frame - frames[0], np.searchsorted(persons, person)
-    shape = (len(frames), len(persons), N_JOINTS)
-    points = np.full(shape + (3,), np.nan)
-    points[ti, pi] = np.stack([_fixed(table, c, np.float64) for c in ("x_m", "y_m", "z_m")], axis=-1)
-    reproj = np.full(shape, np.nan)
-    reproj[ti, pi] = _fixed(table, "reproj_error_px", np.float64)
-    source = np.zeros(shape, np.int8)
-    source[ti, pi] = _fixed(table, "source", np.int8)
-    views = np.zeros(shape + (len(cameras),), bool)
-    bits = _fixed(table, "views_mask", np.int64)
-    views[ti, pi] = (bits[..., None] >> np.arange(len(cameras))) & 1 == 1
-    return Joints3D(frames, persons, cameras, points, reproj, views, source)
-
-
 def load_bout_data(bout: str, camset: str, inputs: QAInputs, metrics: Mapping[str, Any]) -> BoutData:
     """Read every input that is given; raises :class:`StageError` naming the bout and file when one is unreadable."""
     with open(inputs.manifest, encoding="utf-8") as fh:
@@ -125,10 +88,14 @@ def load_bout_data(bout: str, camset: str, inputs: QAInputs, metrics: Mapping[st
     except StageError as exc:
         raise StageError(str(exc), bout=bout) from exc
     joints = read_joints3d(inputs.joints3d, bout) if inputs.joints3d else None
-    physics = pq.read_table(inputs.physics) if inputs.physics else None
-    fit = SMPLFit.from_table(pq.read_table(inputs.fit)) if inputs.fit else None
+    physics = tables.read(inputs.physics, "physics", bout=bout)[0] if inputs.physics else None
+    try:
+        fit = read_smpl_fit(inputs.fit) if inputs.fit else None
+    except StageError as exc:
+        raise StageError(str(exc), bout=bout) from exc
     body = load_body_model(inputs.body_model) if inputs.fit else None
-    gt2d = (pq.read_table(inputs.ground_truth_2d, columns=["bout_frame", "camera", "person", "x_px", "y_px"])
+    gt2d = (tables.read(inputs.ground_truth_2d, "gt_keypoints2d", bout=bout,
+                        columns=["bout_frame", "camera", "person", "x_px", "y_px"])[0]
             if inputs.ground_truth_2d else None)
     return BoutData(bout, camset, manifest, rig, keypoints, association, joints, metrics, physics=physics, fit=fit,
                     body=body, ground_truth_2d=gt2d)

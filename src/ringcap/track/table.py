@@ -1,18 +1,5 @@
-"""The tracks table of one camera (``kind = "tracks"``), written by the ``track`` rule.
-
-==============  ===================================  ==============================================================
-column          Arrow type                           meaning
-==============  ===================================  ==============================================================
-frame           int32                                frame index in the camera's video (0 = its first)
-bout_frame      int32                                bout timeline frame: ``frame + frame_offset`` of the camera
-camera          dictionary<int32, string>            camera name
-track_id        int32                                per-view track id (>= 0), stable through occlusions
-box_x0_px ...   float32 (box_x0/y0/x1/y1_px)         person box (x0, y0, x1, y1), px in the distorted image
-score           float32                              detector score in (0, 1]; 0 = no detection: the person was
-                                                     hidden and the box is the tracker's prediction or the
-                                                     interpolation between his detections around the gap
-mask_rle        string (nullable)                    COCO RLE of the person's mask when a segmenter ran; null here
-==============  ===================================  ==============================================================
+"""The tracks table of one camera (``kind = "tracks"``), written by the ``track`` rule. Columns, units and metadata
+keys: the contract (:data:`ringcap.io.tables.TRACKS_SCHEMA`, documented in docs/formats.md, generated from it).
 
 One row per confirmed track and frame in which it was detected or hidden behind another person (score 0):
 interpolated across gaps of up to ``tracking.max_gap_frames`` between two detections, else carried on the
@@ -29,18 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from ringcap.errors import StageError
-from ringcap.io.parquet import read_metadata
+from ringcap.io import tables
+from ringcap.io.tables import BOX_COLUMNS, TRACKS_SCHEMA
 
 KIND = "tracks"
-BOX_COLUMNS = ("box_x0_px", "box_y0_px", "box_x1_px", "box_y1_px")
-SCHEMA = pa.schema([
-    ("frame", pa.int32()), ("bout_frame", pa.int32()), ("camera", pa.dictionary(pa.int32(), pa.string())),
-    ("track_id", pa.int32()), *[(c, pa.float32()) for c in BOX_COLUMNS], ("score", pa.float32()),
-    ("mask_rle", pa.string()),
-])
+SCHEMA = TRACKS_SCHEMA  # the contract's (ringcap.io.tables)
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,12 +61,7 @@ class Tracks:
 
 
 def read_tracks(path: str | os.PathLike[str]) -> tuple[Tracks, dict]:
-    """A tracks file -> (Tracks, its ringcap metadata); raises StageError naming the file."""
-    try:
-        meta = read_metadata(path)
-        table = pq.read_table(path)
-    except (OSError, pa.ArrowException) as exc:
-        raise StageError(f"cannot read tracks table {os.fspath(path)!r}: {exc}") from exc
-    if meta.get("kind") != KIND:
-        raise StageError(f"{os.fspath(path)!r} holds a {meta.get('kind')!r} table, not {KIND!r}")
+    """A tracks file -> (Tracks, its ringcap metadata) (:func:`ringcap.io.tables.read`); raises StageError naming
+    the file."""
+    table, meta = tables.read(path, KIND)
     return Tracks.from_table(table, str(meta.get("camera", ""))), meta

@@ -83,6 +83,7 @@ class _Track:
     has_clean_view: bool = False
     coasted: int = 0  # consecutive frames carried on the prediction (hidden)
     history: list[int] = field(default_factory=list)
+    last_box: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # (4,) x0 y0 x1 y1 px, last seen
 
     def remember(self, hist: np.ndarray, clean: bool, rate: float) -> None:
         self.short_memory = 0.5 * self.short_memory + 0.5 * hist
@@ -134,7 +135,7 @@ class Tracker:
         self._frame = frame_index
         hists = box_histograms(frame_bgr, boxes)
         pair_iou = box_iou(boxes, boxes) - np.eye(len(boxes)) if len(boxes) else np.zeros((0, 0))
-        clean = (pair_iou <= self.s.clean_iou).all(axis=1) if len(boxes) else np.zeros(0, bool)
+        clean = np.asarray((pair_iou <= self.s.clean_iou).all(axis=1)) if len(boxes) else np.zeros(0, bool)
         ids = np.full(len(boxes), -1, np.int64)
         assigned = np.zeros(len(boxes), bool)
 
@@ -162,7 +163,7 @@ class Tracker:
             elif t.track_id >= 0 and t.coasted < self.s.max_coast_frames and self._hidden(predicted[i], boxes):
                 t.coasted += 1
                 t.kalman.x[4:] *= self.s.coast_velocity_decay
-                t.last_box = predicted[i]  # type: ignore[attr-defined]
+                t.last_box = predicted[i]
                 still.append(t)
                 carried.append(t)
             elif t.track_id >= 0:
@@ -189,7 +190,7 @@ class Tracker:
             else:
                 t = _Track(-1, BoxKalman(boxes[c]), hists[c].copy(), hists[c].copy(), last_frame=frame_index,
                            has_clean_view=bool(clean[c]))
-                t.last_box = boxes[c]  # type: ignore[attr-defined]
+                t.last_box = boxes[c]
                 self.active.append(t)
 
         # 4. A tentative track that looks like a lost one takes its id back; one with enough hits gets a new id
@@ -200,7 +201,7 @@ class Tracker:
             lost = self._reidentify(t.short_memory, self.lost)
             if lost is not None:
                 self.lost.remove(lost)
-                lost.kalman, lost.last_frame, lost.last_box = t.kalman, t.last_frame, t.last_box  # type: ignore
+                lost.kalman, lost.last_frame, lost.last_box = t.kalman, t.last_frame, t.last_box
                 lost.remember(t.short_memory, t.has_clean_view, self.s.memory_rate)
                 self.active[i] = lost
             elif t.hits >= self.s.min_hits and self._id_free():
@@ -212,9 +213,9 @@ class Tracker:
                 ids[self._index_of(t, boxes)] = t.track_id
         # A carried box that all but repeats a detected person's box says nothing about where the hidden one is
         # (his prediction has collapsed onto the one in front): the track lives on, but reports no box.
-        carried = [t for t in carried if t in self.active and not self._overlaps_confirmed(t.last_box)]  # type: ignore
+        carried = [t for t in carried if t in self.active and not self._overlaps_confirmed(t.last_box)]
         return TrackedFrame(ids, np.array([t.track_id for t in carried], np.int64),
-                            np.array([t.last_box for t in carried], np.float64).reshape(-1, 4),  # type: ignore
+                            np.array([t.last_box for t in carried], np.float64).reshape(-1, 4),
                             hists)
 
     def _hidden(self, predicted: np.ndarray, boxes: np.ndarray) -> bool:
@@ -228,15 +229,15 @@ class Tracker:
         t.last_frame = frame_index
         t.remember(hist, bool(clean), self.s.memory_rate)
         t.history.append(frame_index)
-        t.last_box = box  # type: ignore[attr-defined]
+        t.last_box = box
 
     @staticmethod
     def _index_of(t: _Track, boxes: np.ndarray) -> int:
-        return int(np.argmin(np.abs(boxes - t.last_box).sum(axis=1)))  # type: ignore[attr-defined]
+        return int(np.argmin(np.abs(boxes - t.last_box).sum(axis=1)))
 
     def _overlaps_confirmed(self, box: np.ndarray) -> bool:
         """Whether the (4,) box repeats (IoU > DUPLICATE_IOU) the box of a confirmed track detected this frame."""
-        live = [t.last_box for t in self.active if t.track_id >= 0 and t.last_frame == self._frame]  # type: ignore
+        live = [t.last_box for t in self.active if t.track_id >= 0 and t.last_frame == self._frame]
         return bool(live) and float(box_iou(box[None], np.stack(live)).max()) > DUPLICATE_IOU
 
     def _id_free(self) -> bool:

@@ -1,8 +1,8 @@
 """Train the demo 2D pose model on synthetic bouts and export it with the ViTPose contract.
 
-``python -m ringcap.models.train_pose --bouts 'DIR/*' --out src/ringcap/models/assets/ringcap_pose.onnx``
+``python -m ringcap.training.train_pose --bouts 'DIR/*' --out src/ringcap/models/assets/ringcap_pose.onnx``
 
-Samples: one crop per person and frame of each bout (see :mod:`ringcap.models.data`), augmented by scale, shift,
+Samples: one crop per person and frame of each bout (see :mod:`ringcap.training.data`), augmented by scale, shift,
 rotation, horizontal flip (left/right swapped with ``COCO17_FLIP``) and brightness/contrast. Loss: binary cross
 entropy against Gaussian heatmaps (sigma 2 px at 64x48), weight 1 for visible joints, 0.5 for joints inside the
 image but occluded, 0 outside. AdamW with a one-cycle schedule over ``--steps`` batches (ended early, on the same
@@ -26,11 +26,12 @@ import torch
 from torch.nn import functional as F
 
 from ringcap.joints import COCO17_FLIP
-from ringcap.models.data import STORE_PADDING, PoseSamples, pose_samples
-from ringcap.models.nets import STRIDE8_TARGET_SHIFT, PoseContract, TinyPose, export_onnx
+from ringcap.models import SHIPPED_MODELS
 from ringcap.pose2d.crop import normalize_crops
+from ringcap.training.data import STORE_PADDING, PoseSamples, pose_samples
+from ringcap.training.nets import STRIDE8_TARGET_SHIFT, PoseContract, TinyPose, export_onnx
 
-log = logging.getLogger("ringcap.models.train_pose")
+log = logging.getLogger("ringcap.training.train_pose")
 INPUT_HW = (256, 192)
 MAP_HW = (32, 24)  # TinyPose's own stride-8 maps
 SIGMA = 1.0  # at 32x24 (2 px at 64x48, mmpose's default)
@@ -48,7 +49,7 @@ def augment(samples: PoseSamples, idx: np.ndarray, rng: np.random.Generator
         zoom = STORE_PADDING / PADDING * rng.uniform(0.8, 1.25)
         angle = rng.uniform(-25, 25) if rng.random() < 0.6 else 0.0
         shift = rng.uniform(-0.06, 0.06, 2) * (W, H)
-        A = cv2.getRotationMatrix2D((W / 2, H / 2), angle, zoom)
+        A = np.asarray(cv2.getRotationMatrix2D((W / 2, H / 2), angle, zoom), np.float64)
         A[:, 2] += shift
         flip = rng.random() < 0.5
         if flip:
@@ -156,7 +157,7 @@ def evaluate(model: Path, bout_dirs: list[Path]) -> dict[str, float]:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bouts", required=True, help="glob of synthetic bout directories")
-    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "assets" / "ringcap_pose.onnx")
+    parser.add_argument("--out", type=Path, default=SHIPPED_MODELS / "ringcap_pose.onnx")
     parser.add_argument("--steps", type=int, default=1200)
     parser.add_argument("--max-minutes", type=float, help="end the schedule early after this much training")
     parser.add_argument("--batch", type=int, default=32)

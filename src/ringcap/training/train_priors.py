@@ -1,6 +1,6 @@
 """Train the shipped pose priors on ringcap's own motion library (the synthetic boxing repertoire).
 
-``python -m ringcap.fit.train_priors --out src/ringcap/fit/assets/`` samples body poses from many seeded
+``python -m ringcap.training.train_priors --out src/ringcap/fit/assets/`` samples body poses from many seeded
 synthetic bouts (:func:`ringcap.synth.motion.generate_motion`), fits a full-covariance Gaussian mixture by EM
 (numpy) and a small VPoser v2 (same layout as V02_05, fewer neurons) with Adam, and writes
 ``ringcap_gmm_boxing.npz``, ``ringcap_vposer_boxing.pt`` and ``priors.build.json`` (what was run, on what data,
@@ -27,13 +27,13 @@ from ringcap.fit.priors import VPOSER_JOINTS, GaussianMixturePrior, VPoser, load
 from ringcap.synth.bodies import make_boxers
 from ringcap.synth.motion import generate_motion
 
-log = logging.getLogger("ringcap.fit.train_priors")
+log = logging.getLogger("ringcap.training.train_priors")
 
 
 def sample_poses(n_bouts: int, seconds: float, fps: float, stride: int, seed: int) -> np.ndarray:
     """Body poses (N, 23, 3) rad from ``n_bouts`` seeded synthetic bouts (both boxers), every ``stride``-th frame."""
     body = load_body_model()
-    poses = []
+    poses: list[np.ndarray] = []
     for b in range(n_bouts):
         bout_seed = seed + b
         shapes, _ = make_boxers(body, 2, np.random.default_rng(bout_seed))
@@ -52,11 +52,11 @@ def fit_gmm(x: np.ndarray, n_components: int, min_variance: float, iterations: i
     rng = np.random.default_rng(seed)
     n, d = x.shape
     # k-means++ seeding of the means.
-    means = [x[rng.integers(n)]]
+    picks = [x[rng.integers(n)]]
     for _ in range(1, n_components):
-        d2 = np.min(((x[:, None] - np.array(means)[None]) ** 2).sum(-1), axis=1)
-        means.append(x[rng.choice(n, p=d2 / d2.sum())])
-    means = np.array(means)
+        d2 = np.min(((x[:, None] - np.array(picks)[None]) ** 2).sum(-1), axis=1)
+        picks.append(x[rng.choice(n, p=d2 / d2.sum())])
+    means = np.array(picks)
     covars = np.repeat((np.cov(x.T) + min_variance * np.eye(d))[None], n_components, axis=0)
     weights = np.full(n_components, 1.0 / n_components)
     mean_ll = -np.inf
@@ -164,7 +164,7 @@ def main(argv: list[str] | None = None) -> None:
     log.info("VPoser: %s, held-out reconstruction %.4f (%.1f s)", stats, held_err, time.time() - t2)
 
     record = {
-        "command": "python -m ringcap.fit.train_priors " + " ".join(argv or []),
+        "command": "python -m ringcap.training.train_priors " + " ".join(argv or []),
         "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
         "poses": int(len(poses)), "train": int(len(train)), "held_out": int(len(held_out)),
         "gmm": {"file": gmm_path.name, "bytes": gmm_path.stat().st_size, "train_mean_loglik": train_ll,

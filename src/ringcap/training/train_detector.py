@@ -1,6 +1,6 @@
 """Train the demo person detector on synthetic bouts and export it with the YOLOX ONNX contract.
 
-``python -m ringcap.models.train_detector --bouts 'DIR/*' --out src/ringcap/models/assets/ringcap_detector.onnx``
+``python -m ringcap.training.train_detector --bouts 'DIR/*' --out src/ringcap/models/assets/ringcap_detector.onnx``
 
 The shipped model: 24 bouts made by ``ringcap synth --out DIR/sN --bout-id sN --seed N --seconds 4 --fps 10
 --cameras 4`` for N = 3000..3023 (none of them a demo bout), then
@@ -11,7 +11,7 @@ its ``.train.json`` records the bouts' settings, the data and the training.
 CenterNet-style targets at stride 8: a Gaussian objectness peak at each box centre (focal loss), and in the 3x3
 cells around it the YOLOX regression (centre offset from the cell in cells, log width and height in cells, L1).
 Augmentation: horizontal flip, scale 0.75-1.3 with shift (pad 114), brightness/contrast. The export wraps the net
-in :class:`ringcap.models.nets.YoloxContract`: output (1, N, 6), raw YOLOX layout, ``strides = [8]``.
+in :class:`ringcap.training.nets.YoloxContract`: output (1, N, 6), raw YOLOX layout, ``strides = [8]``.
 """
 
 from __future__ import annotations
@@ -30,10 +30,11 @@ from torch.nn import functional as F
 
 from ringcap.detect.detector import PAD_VALUE
 from ringcap.eval.tracking import box_iou
-from ringcap.models.data import DetectorSamples, detector_samples
-from ringcap.models.nets import TinyDetector, YoloxContract, export_onnx
+from ringcap.models import SHIPPED_MODELS
+from ringcap.training.data import DetectorSamples, detector_samples
+from ringcap.training.nets import TinyDetector, YoloxContract, export_onnx
 
-log = logging.getLogger("ringcap.models.train_detector")
+log = logging.getLogger("ringcap.training.train_detector")
 INPUT_HW = (256, 320)  # default network input (h, w) px; --input-hw overrides
 STRIDE = 8
 OVERLAP_IOU = 0.3  # boxes overlapping this much: one boxer partly hidden behind the other
@@ -154,7 +155,7 @@ def bout_settings(bouts: list[Path]) -> dict[str, dict]:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bouts", required=True, help="glob of synthetic bout directories")
-    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "assets" / "ringcap_detector.onnx")
+    parser.add_argument("--out", type=Path, default=SHIPPED_MODELS / "ringcap_detector.onnx")
     parser.add_argument("--epochs", type=int, default=6)
     parser.add_argument("--batch", type=int, default=16)
     parser.add_argument("--every", type=int, default=2, help="use every n-th frame of each video")

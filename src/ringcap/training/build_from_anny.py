@@ -2,7 +2,7 @@
 
 Run in the build-only environment (envs/bodybuild.txt; anny is never a runtime dependency)::
 
-    ANNY_CACHE_DIR=.cache/anny PYTHONPATH=src .venv-bodybuild/bin/python -m ringcap.body.build_from_anny \
+    ANNY_CACHE_DIR=.cache/anny PYTHONPATH=src .venv-bodybuild/bin/python -m ringcap.training.build_from_anny \
         --out src/ringcap/body/assets/ringcap_anny_neutral.npz
 
 Steps: sample adult phenotypes -> anny rest meshes (A-pose, Z up, facing -Y) -> SMPL canonical frame (Y up, facing
@@ -17,6 +17,7 @@ import argparse
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -57,6 +58,8 @@ _CENTRE_PLACES = {
 # straightened at the elbow and raised at the shoulder to point straight out along +-X.
 _ARMS = {"left": +1.0, "right": -1.0}
 
+AnnyModel = Any  # an anny rigged model; anny lives in the build-only venv (envs/bodybuild.txt) and is untyped
+
 
 def smpl_bone_map(bone_labels: list[str]) -> tuple[list[list[str]], list[list[str]]]:
     """For each SMPL24 joint: the anny bones merged into it, and the bones whose mean head places it."""
@@ -89,7 +92,7 @@ class AnnyRig:
     coco_weights: np.ndarray     # (17, V) anny's COCO regressor on its full mesh
 
 
-def load_anny_rig(model: object) -> AnnyRig:
+def load_anny_rig(model: AnnyModel) -> AnnyRig:
     import torch
     from anny.keypoints import KeypointsRegressor
 
@@ -135,7 +138,7 @@ def sample_phenotypes(n: int, rng: np.random.Generator) -> dict[str, np.ndarray]
     }
 
 
-def anny_rest_meshes(model: object, phenotypes: dict[str, np.ndarray], batch: int = 50
+def anny_rest_meshes(model: AnnyModel, phenotypes: dict[str, np.ndarray], batch: int = 50
                      ) -> tuple[np.ndarray, np.ndarray]:
     """Phenotypes (N,) each -> rest vertices (N, V, 3) and bone heads (N, 104, 3), SMPL canonical frame, metres."""
     import torch

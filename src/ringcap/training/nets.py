@@ -91,9 +91,11 @@ class TinyDetector(nn.Module):
         self.lat = nn.Conv2d(w2, w3, 1)
         self.fuse = nn.Sequential(SepBlock(w3), SepBlock(w3))
         self.head = nn.Conv2d(w3, 6, 1)
-        nn.init.constant_(self.head.bias, 0.0)
+        bias = self.head.bias
+        assert bias is not None  # a Conv2d has one unless built with bias=False
+        nn.init.constant_(bias, 0.0)
         with torch.no_grad():
-            self.head.bias[4] = -4.0  # start with low objectness (focal-loss prior)
+            bias[4] = -4.0  # start with low objectness (focal-loss prior)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         x = x / 255.0 - 0.5
