@@ -18,3 +18,17 @@ synthetic:
 ingest:
   fps_tolerance: 0.01              # relative (1 %)
   max_frame_mismatch: 0            # frames, after the declared offsets
+
+# QA pages and verdicts (results/qa/{bout}/{camset}/): each check has a warn and a fail level (null = never); the
+# worst level crossed is the bout x camera set's verdict, with one reason per crossing (schema: qa.checks).
+qa:
+  checks:
+    keypoint_confidence_warn: 0.4      # per camera, mean keypoint confidence of its detections, 0..1 (lower is bad)
+    keypoint_confidence_fail: 0.25
+    associated_share_warn: 0.5         # per camera, share of detections associated across views (lower is bad)
+    associated_share_fail: 0.2
+    reprojection_error_px_warn: 10.0   # per person, median reprojection error of triangulated joints, px
+    reprojection_error_px_fail: 25.0
+    views_per_joint_warn: 3.0          # per person, median views of a triangulated joint (two cameras: weak)
+    feet_height_m_warn: 0.10           # per person, lower foot's distance from the floor at the median frame, m
+    feet_height_m_fail: 0.30

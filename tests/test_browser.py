@@ -15,6 +15,7 @@ import pytest
 
 from ringcap.qa.pages import IndexRow, render_dataset_index
 from ringcap.qa.palette import hex_to_bgr, person_hex
+from ringcap.qa.check_settings import CheckSettings
 from ringcap.qa.settings import QASettings
 from support import tiny_rig, write_config, write_sheet, write_tiny_bout
 from conftest import run_snakemake
@@ -102,8 +103,61 @@ def test_bout_page_draws_plays_and_seeks_without_errors(browser, tmp_path: Path)
     page.mouse.move(box["x"] + 420, box["y"] + 260, steps=5)
     page.mouse.up()
     assert canvas.evaluate("c => c.toDataURL()") != before  # orbiting redraws from another angle
-    images = page.locator("img")
+    images = page.locator("section:has(h2:text('Frames with reprojected skeletons')) img")
     assert images.count() == 9 and all(images.nth(i).evaluate("i => i.naturalWidth") == 320 for i in range(9))
+    assert problems == [], problems
+
+
+SECTIONS = ("Frame scrubber", "Over time", "Cameras", "Stage metrics", "Flagged frames")
+
+
+def test_bout_page_sections_verdict_and_scrubber(browser, tmp_path: Path) -> None:
+    """Screenshots of the verdict and each new section (tmp_path/*.png); the scrubber plays, seeks from a flagged
+    row and from a verdict reason's frame link, and shows other frames as it moves."""
+    inputs = write_qa_bout(tmp_path / "bout", n_frames=60, videos=True)
+    strict = QASettings(overlay_frames=2, checks=CheckSettings(views_per_joint_warn=3.5, filled_share_warn=0.01))
+    metrics, html = build_page(inputs, strict, {"track": {"idf1": 0.9, "per_camera": {
+        "cam01": {"idf1": 0.9, "id_switches": 1}, "cam02": {"idf1": 0.8, "id_switches": 0}}}})
+    assert metrics["verdict"]["status"] == "warn"
+    page_path = tmp_path / "index.html"
+    page_path.write_text(html, encoding="utf-8")
+    page, problems = open_page(browser, page_path)
+    check_screenshot(page, tmp_path / "sections_page.png")
+    verdict = page.locator("#verdict")
+    assert "Verdict: warn" in verdict.inner_text() and verdict.locator("li").count() == len(
+        metrics["verdict"]["reasons"])
+    verdict.screenshot(path=str(tmp_path / "verdict.png"))
+    for title in SECTIONS:
+        section = page.locator(f"section:has(h2:text('{title}'))")
+        assert section.count() == 1, title
+        section.screenshot(path=str(tmp_path / f"section_{title.replace(' ', '_')}.png"))
+    # per-camera figures are a table, not a printed dict
+    metrics_card = page.locator("section:has(h2:text('Stage metrics'))")
+    assert "{" not in metrics_card.inner_text()
+    assert metrics_card.locator("table").nth(1).locator("tbody tr").count() == 2  # cam01, cam02
+    assert page.locator("section:has(h2:text('Over time')) svg.timeseries").count() >= 4
+
+    scrubber = page.locator("#scrubber")
+    label, img = scrubber.locator(".scrub-label"), scrubber.locator("img").first
+    assert label.inner_text().startswith("frame 0 ")
+    first_src = img.get_attribute("src")
+    scrubber.locator("button.play").click()
+    page.wait_for_function("() => !document.querySelector('#scrubber .scrub-label').textContent"
+                           ".startsWith('frame 0 ')", timeout=5000)
+    scrubber.locator("button.play").click()  # pause
+    assert img.get_attribute("src") != first_src  # the frames move
+    scrubber.locator("input[type=range]").fill("3")
+    assert label.inner_text().startswith("frame 18 ")
+    row = page.locator("#flags tbody tr").first
+    row.click()
+    target = int(row.get_attribute("data-frame"))
+    shown = int(label.inner_text().split()[1])
+    assert abs(shown - target) <= 3  # nearest kept frame (every 6th)
+    link = page.locator("#verdict a.seek").first
+    link.click()
+    shown = int(label.inner_text().split()[1])
+    assert abs(shown - int(link.get_attribute("data-frame"))) <= 3
+    scrubber.screenshot(path=str(tmp_path / "scrubber_seeked.png"))
     assert problems == [], problems
 
 

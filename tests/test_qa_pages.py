@@ -264,8 +264,15 @@ def test_bout_page_has_every_section_from_a_triangulated_bout(tmp_path: Path) ->
     for title in ("Ingest", "Stage metrics", "Flagged frames", "Frames with reprojected skeletons",
                   "3D view (triangulated joints)", "Triangulation", "Association", "Physics: before and after"):
         assert f">{title}</h2>" in page, title
-    overlays = _data_uris(page, "jpeg")
+    before, scrubber = page.split(">Frame scrubber</h2>", 1)
+    scrubber, after = scrubber.split("<section>", 1)
+    overlays = _data_uris(before + after, "jpeg")
     assert len(overlays) == 3 * 3 and overlays[0].shape == (240, 320, 3)
+    # The scrubber: 30 frames at 30 fps kept at 5 frames/s, per camera, the longer side 240 px.
+    payload = json.loads(re.search(r"<script type='application/json'>(.*?)</script>", scrubber).group(1))
+    assert payload["frames"] == [0, 6, 12, 18, 24] and sorted(payload["images"]) == ["cam01", "cam02", "cam03"]
+    frames = _data_uris(scrubber, "jpeg")
+    assert len(frames) == 3 * 5 and frames[0].shape == (180, 240, 3)
     # The person missing from two of three cameras in GAP is flagged (EKF/one view), with bout frame numbers.
     assert re.search(r"<tr data-frame='1[0-5]'><td>#1</td>", page)
     embedded = re.search(r"<script type='application/json' id='metrics'>(.*?)</script>", page).group(1)
@@ -282,8 +289,10 @@ def test_sections_are_skipped_when_their_inputs_are_absent(tmp_path: Path) -> No
     for title in ("Flagged frames", "3D view", "Triangulation", "Association", "Frames with", "Physics"):
         assert f">{title}" not in page, title
     _, page = build_bout_qa("tiny", "all", inputs.manifest, {}, {}, inputs=QAInputs(
-        inputs.manifest, inputs.calibration, cameras=inputs.cameras), settings=QASettings(overlay_frames=2))
+        inputs.manifest, inputs.calibration, cameras=inputs.cameras),
+        settings=QASettings(overlay_frames=2, scrubber_max_frames=0))
     assert ">Frames with reprojected skeletons</h2>" in page and len(_data_uris(page, "jpeg")) == 3 * 2
+    assert ">Frame scrubber</h2>" not in page and ">Over time</h2>" not in page
     assert "blank frame" in page and ">3D view" not in page
 
 

@@ -30,7 +30,7 @@ def parse_settings(cls: type[T], values: Mapping[str, Any] | None, where: str) -
     kwargs: dict[str, Any] = {}
     for name, value in values.items():
         hint = hints[name]
-        if dataclasses.is_dataclass(hint) and isinstance(value, Mapping):
+        if isinstance(hint, type) and dataclasses.is_dataclass(hint) and isinstance(value, Mapping):
             value = parse_settings(hint, value, f"{where}.{name}")
         elif isinstance(value, list):
             value = tuple(value)
@@ -47,8 +47,8 @@ def settings_defaults(cls: type) -> dict[str, Any]:
     for f in dataclasses.fields(cls):
         if f.default is not dataclasses.MISSING:
             value = f.default
-        elif f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
-            value = f.default_factory()  # type: ignore[misc]
+        elif f.default_factory is not dataclasses.MISSING:
+            value = f.default_factory()
         else:
             continue
         out[f.name] = settings_defaults(type(value)) if dataclasses.is_dataclass(value) else _plain(value)

@@ -7,6 +7,7 @@ from pathlib import Path
 from ringcap.io.atomic import write_text
 from ringcap.logs import job_logging
 from ringcap.qa.data import QAInputs
+from ringcap.ground import read_floor_plane
 from ringcap.qa.report import build_bout_qa
 from ringcap.qa.settings import QASettings
 from ringcap.settings import parse_settings
@@ -29,6 +30,8 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
         stage_benchmarks=snakemake.params.benchmarks,
         inputs=inputs,
         settings=parse_settings(QASettings, snakemake.params.settings, "qa"),
+        ground_truth_dir=snakemake.params.ground_truth or None,
+        floor=read_floor_plane(given.ground) if given.ground else None,
     )
     write_text(snakemake.output.metrics, json.dumps(metrics, indent=1))
     write_text(snakemake.output.page, page)

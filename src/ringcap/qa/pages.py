@@ -43,6 +43,16 @@ svg .tick{stroke:#666}svg rect.frame{fill:none;stroke:#ccc}figure.plot{margin:.2
 .ringcap-viewer input[type=range]{flex:1;max-width:40em}
 tr[data-frame]{cursor:pointer}tr[data-frame]:hover{background:#eef6ff}
 .legend span{display:inline-block;margin-right:1.2em}
+.verdict{border:1px solid var(--line);border-left:6px solid var(--ok);border-radius:6px;padding:.2em 1em;margin-top:1em}
+.verdict.warn{border-left-color:#bf8700}.verdict.fail{border-left-color:var(--bad)}.verdict ul{padding-left:1em}
+.verdict li{list-style:none;margin:.25em 0}.badge{background:#dafbe1}.warn .badge,li.warn .badge{background:#fff8c5}
+.fail .badge,li.fail .badge{background:#ffebe9}.verdict li.warn .badge{color:#7d4e00}
+.verdict li.fail .badge{color:var(--bad)}
+h4{font-size:.9em;margin:.6em 0 .2em}
+.plots{display:flex;flex-wrap:wrap;gap:0 1em}
+.scrubber .views{display:flex;flex-wrap:wrap;gap:.4em}.scrubber figure{margin:0}
+.scrubber .controls{display:flex;align-items:center;gap:.8em;margin:.4em 0}
+.scrubber input[type=range]{flex:1;max-width:40em}
 .swatch{display:inline-block;width:.9em;height:.9em;border-radius:50%;vertical-align:-.1em;margin-right:.3em}
 """
 
@@ -70,8 +80,16 @@ document.querySelectorAll('table.sortable').forEach(function(table){
 });
 document.querySelectorAll('tr[data-frame]').forEach(function(tr){
   tr.addEventListener('click', function(){
+    if (window.ringcapScrub) window.ringcapScrub(+tr.dataset.frame);
     if (window.ringcapSeek) { window.ringcapSeek(+tr.dataset.frame);
       var v = document.querySelector('.ringcap-viewer'); if (v) v.scrollIntoView({behavior: 'smooth'}); }
+  });
+});
+document.querySelectorAll('a.seek[data-frame]').forEach(function(a){
+  a.addEventListener('click', function(ev){
+    if (!window.ringcapScrub) return;
+    ev.preventDefault(); window.ringcapScrub(+a.dataset.frame);
+    document.getElementById('scrubber').scrollIntoView({behavior: 'smooth'});
   });
 });
 """
@@ -103,8 +121,22 @@ def _num_cell(value: Any) -> str:
 
 
 def key_value_table(values: Mapping[str, Any]) -> str:
-    rows = "".join(f"<tr><th>{_esc(k)}</th><td class='num'>{_esc(_fmt(v))}</td></tr>" for k, v in values.items())
-    return f"<table>{rows}</table>"
+    """Scalars one per row; nested mappings (e.g. ``per_camera``) as their own tables below (see
+    :func:`nested_table`), never printed as Python dicts."""
+    scalars = {k: v for k, v in values.items() if not isinstance(v, Mapping)}
+    rows = "".join(f"<tr><th>{_esc(k)}</th><td class='num'>{_esc(_fmt(v))}</td></tr>" for k, v in scalars.items())
+    nested = "".join(f"<h4>{_esc(k)}</h4>{nested_table(v)}" for k, v in values.items() if isinstance(v, Mapping))
+    return (f"<table>{rows}</table>" if rows else "") + nested
+
+
+def nested_table(values: Mapping[str, Any]) -> str:
+    """A mapping of mappings (camera -> metric -> value) as one table, a row per outer key and a column per inner
+    key; a flat mapping as a key-value table."""
+    if values and all(isinstance(v, Mapping) for v in values.values()):
+        columns = sorted({k for v in values.values() for k, x in v.items() if not isinstance(x, Mapping)})
+        rows = [[name, *(inner.get(c) for c in columns)] for name, inner in values.items()]
+        return data_table(["", *columns], rows, sortable=False)
+    return key_value_table(values)
 
 
 def data_table(header: Sequence[str], rows: Iterable[Sequence[Any]], *, sortable: bool = True,
@@ -159,8 +191,29 @@ def _page(title: str, subtitle_html: str, body_html: str, scripts: Sequence[str]
             f"<main>{body_html}</main>{js}</body></html>")
 
 
+def verdict_html(verdict: Mapping[str, Any] | None, findings: Sequence[Mapping[str, Any]] = ()) -> str:
+    """The verdict banner: status and its reasons; a reason with a frame range links into the frame scrubber."""
+    if not verdict:
+        return ""
+    status = str(verdict.get("status", "ok"))
+    items = []
+    by_message = {f"{f.get('stage')}: {f.get('message')}": f for f in findings}
+    for reason in verdict.get("reasons", []):
+        f = by_message.get(reason, {})
+        severity = _esc(f.get("severity", status))
+        frames = ""
+        if f.get("first_frame") is not None:
+            frames = (f" <a href='#scrubber' class='seek' data-frame='{_esc(f['first_frame'])}'>frames "
+                      f"{_esc(f['first_frame'])}-{_esc(f['last_frame'])}</a>")
+        items.append(f"<li class='{severity}'><span class='badge'>{severity}</span> {_esc(reason)}{frames}</li>")
+    body = f"<ul>{''.join(items)}</ul>" if items else "<p>Every check passed.</p>"
+    return (f"<section id='verdict' class='verdict {_esc(status)}'><h2>Verdict: <span class='badge'>"
+            f"{_esc(status)}</span></h2>{body}</section>")
+
+
 def render_bout_page(metrics: Mapping[str, Any], sections: Sequence[Section], scripts: Sequence[str] = ()) -> str:
-    """The QA page of one bout x camera set; ``scripts`` (trusted JS) run after the body, before the sort code."""
+    """The QA page of one bout x camera set, its verdict (``metrics["verdict"]``, reasons from
+    ``metrics["checks"]``) on top; ``scripts`` (trusted JS) run after the body, before the sort code."""
     title = f"ringcap QA: bout {metrics['bout']}, camera set {metrics['camset']}"
     seconds = {s: v.get("seconds") for s, v in metrics.get("stages", {}).items()}
     nav = "".join(f"<li><a href='#s{i}'>{_esc(s.title)}</a></li>" for i, s in enumerate(sections))
@@ -169,7 +222,8 @@ def render_bout_page(metrics: Mapping[str, Any], sections: Sequence[Section], sc
     runtimes = f"<h2>Stage run times (s)</h2>{key_value_table(seconds)}"
     doc = f"<script type='application/json' id='metrics'>{json_for_script(metrics)}</script>"
     return _page(title, "<a href='../../../dataset/index.html'>dataset index</a>",
-                 f"<nav><ul>{nav}</ul></nav>{runtimes}{body}{doc}", [*scripts, SORT_JS])
+                 f"{verdict_html(metrics.get('verdict'), metrics.get('checks', ()))}<nav><ul>{nav}</ul></nav>"
+                 f"{body}{runtimes}{doc}", [*scripts, SORT_JS])
 
 
 @dataclass(frozen=True)
@@ -178,10 +232,12 @@ class IndexRow:
 
     bout: str
     camset: str
-    status: str  # "ok" | "failed"
-    reason: str  # why it failed ("" when ok)
+    status: str  # QA verdict "ok" | "warn" | "fail", or "failed" (a job failed)
+    reason: str  # the reasons joined ("" when ok without reasons)
     page: str | None  # relative link to its QA page
     metrics: Mapping[str, Any]  # stage -> key -> value
+    reasons: tuple[str, ...] = ()  # the verdict's reasons, or the failed job's error
+    sheet: str | None = None  # the bout sheet of the run that last listed it
 
 
 KEY_METRICS: tuple[tuple[str, str], ...] = (
@@ -191,28 +247,55 @@ KEY_METRICS: tuple[tuple[str, str], ...] = (
 )
 
 
+INDEX_CSS = ("td.warn .badge{background:#fff8c5}td.fail .badge,td.failed .badge{background:#ffebe9}"
+             ".warn{color:#9a6700;font-weight:600}.fail{color:var(--bad);font-weight:600}"
+             "td ul.reasons{margin:0;padding-left:1.1em}.filters label{margin-right:1.2em}")
+INDEX_STATUSES = ("ok", "warn", "fail", "failed")
+FILTER_JS = """
+document.querySelectorAll('.filters input[data-status]').forEach(function(box){
+  box.addEventListener('change', function(){
+    var shown = {};
+    document.querySelectorAll('.filters input[data-status]').forEach(function(b){
+      shown[b.dataset.status] = b.checked; });
+    document.querySelectorAll('#bouts tbody tr').forEach(function(tr){
+      tr.hidden = shown[tr.dataset.status] === false; });
+  });
+});
+"""
+
+
 def render_dataset_index(rows: Iterable[IndexRow], summary: Mapping[str, Any]) -> str:
-    """The dataset index: every bout x camera set with its status and key metrics, sortable by any column."""
+    """The dataset index: every bout x camera set with its sheet, status (QA verdict or failed), reasons and key
+    metrics, sortable by any column and filtered by status (one checkbox per status)."""
     rows = list(rows)
     keys = [k for k in KEY_METRICS if any(k[1] in r.metrics.get(k[0], {}) for r in rows)]
-    head = "".join(f"<th>{_esc(h)}</th>" for h in ["bout", "camera set", "status", *(f"{s} {k}" for s, k in keys),
-                                                   "total s", "reason"])
+    head = "".join(f"<th>{_esc(h)}</th>" for h in ["bout", "camera set", "sheet", "status",
+                                                   *(f"{s} {k}" for s, k in keys), "total s", "reasons"])
     body = []
     for r in rows:
         link = f"<a href='{_esc(r.page)}'>{_esc(r.bout)}</a>" if r.page else _esc(r.bout)
         status = _esc(r.status)
         cells = [f"<td data-value='{_esc(r.bout)}'>{link}</td>", f"<td>{_esc(r.camset)}</td>",
+                 f"<td>{_esc(r.sheet or '')}</td>",
                  f"<td class='{status}' data-value='{status}'><span class='badge'>{status}</span></td>"]
         cells += [_num_cell(r.metrics.get(stage, {}).get(key)) for stage, key in keys]
-        seconds = [v.get("seconds") for v in r.metrics.values() if isinstance(v.get("seconds"), (int, float))]
+        seconds = [float(v["seconds"]) for v in r.metrics.values()
+                   if isinstance(v, Mapping) and isinstance(v.get("seconds"), (int, float))]
         cells.append(_num_cell(round(sum(seconds), 3) if seconds else None))
-        cells.append(f"<td class='muted'>{_esc(r.reason)}</td>")
-        body.append("<tr>" + "".join(cells) + "</tr>")
+        reasons = r.reasons or ((r.reason,) if r.reason else ())
+        items = "".join(f"<li>{_esc(x)}</li>" for x in reasons)
+        cells.append(f"<td class='muted' data-value='{_esc(r.reason)}'>"
+                     + (f"<ul class='reasons'>{items}</ul>" if items else "") + "</td>")
+        body.append(f"<tr data-status='{status}'>" + "".join(cells) + "</tr>")
     table = (f"<table class='sortable' id='bouts'><thead><tr>{head}</tr></thead>"
              f"<tbody>{''.join(body)}</tbody></table>")
+    counts = {s: sum(r.status == s for r in rows) for s in INDEX_STATUSES}
+    filters = "".join(f"<label><input type='checkbox' data-status='{s}' checked> {s} ({counts[s]})</label>"
+                      for s in INDEX_STATUSES)
     tiles = "".join(f"<div class='card'><h3>{_esc(k)}</h3><span class='num'>{_esc(_fmt(v))}</span></div>"
                     for k, v in summary.items())
     return _page("ringcap dataset", f"{len(rows)} bout x camera set(s)",
-                 f"<div class='cards'>{tiles}</div>{table}"
+                 f"<style>{INDEX_CSS}</style><div class='cards'>{tiles}</div>"
+                 f"<p class='filters'>Show: {filters}</p>{table}"
                  f"<p class='muted'>Stages: {', '.join(STAGES)}. Click a column header to sort; "
-                 f"failed rows give the first error their jobs logged.</p>", [SORT_JS])
+                 f"failed rows give the first error their jobs logged.</p>", [SORT_JS, FILTER_JS])

@@ -122,12 +122,13 @@ def heatmap_svg(values: np.ndarray, row_labels: Sequence[str], frames: np.ndarra
 def timeseries_svg(frames: np.ndarray, series: Sequence[tuple[str, np.ndarray, str]], title: str, *,
                    unit: str = "", max_points: int = 1000, width: int = 760, height: int = 150) -> str:
     """Lines over frames: ``series`` = (label, (T,) values, ``#rrggbb``); NaN breaks a line. Long series are
-    max-pooled to ``max_points``."""
+    max-pooled to ``max_points``. The value axis spans 0 (or the lowest value, if negative) to the highest."""
     frames = np.asarray(frames)
     stacked = np.array([np.asarray(v, dtype=np.float64) for _, v, _ in series]).reshape(len(series), -1)
     pooled, columns = pool_columns(stacked, max_points)
     finite = pooled[np.isfinite(pooled)]
-    lo, hi = (0.0, float(finite.max()) if finite.size else 1.0)
+    lo = min(0.0, float(finite.min())) if finite.size else 0.0  # zero in view; negative values too (below floor)
+    hi = float(finite.max()) if finite.size else 1.0
     hi = hi if hi > lo else lo + 1.0
     n = max(pooled.shape[1], 1)
     lines = []

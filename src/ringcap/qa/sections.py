@@ -69,9 +69,10 @@ def overlay_section(data: BoutData, settings: QASettings) -> Section | None:
         detections = []
         if data.keypoints is not None:
             rows = np.flatnonzero((data.keypoints.camera == cam.name) & (data.keypoints.frame == f))
-            detections = [Skeleton2D(person_of_row.get(int(r), -1), detected_xy[r]) for r in rows]
+            detections = [Skeleton2D(person_of_row.get(int(r), -1), detected_xy[r]) for r in rows
+                          if detected_xy is not None]
         reprojections = []
-        if f in joint_index:
+        if f in joint_index and data.joints is not None:
             reprojections = reproject(cam, data.joints.person_id, data.joints.points[joint_index[f]])
         return draw_overlay(image, detections, reprojections, settings.overlay_width_px)
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ringcap.qa.check_settings import CheckSettings
+
 from ringcap.errors import ConfigError
 
 
@@ -19,6 +21,12 @@ class QASettings:
     flag_min_views: a person-frame whose median triangulated joint has fewer views than this is flagged.
     flag_merge_gap_frames: flagged runs of one person and reason at most this many frames apart are merged.
     viewer_max_frames: the 3D view keeps every k-th frame so that at most this many remain.
+    scrubber_fps: frames per bout-second the frame scrubber keeps (and plays at), frames/s.
+    scrubber_max_frames: the frame scrubber keeps at most this many frames per camera (0: no scrubber).
+    scrubber_size_px: longer side of each scrubber frame, px.
+    scrubber_jpeg_quality: JPEG quality of the scrubber frames, 1..100.
+    floor_z_m: height of the floor the feet checks measure from, m (world frame, Z up).
+    checks: warn / fail levels of the verdict's checks (:class:`CheckSettings`).
     """
 
     overlay_frames: int = 4
@@ -29,12 +37,23 @@ class QASettings:
     flag_min_views: int = 2
     flag_merge_gap_frames: int = 2
     viewer_max_frames: int = 3000
+    scrubber_fps: float = 5.0
+    scrubber_max_frames: int = 600
+    scrubber_size_px: int = 240
+    scrubber_jpeg_quality: int = 60
+    floor_z_m: float = 0.0
+    checks: CheckSettings = CheckSettings()
 
     def __post_init__(self) -> None:
         if self.overlay_frames < 0 or self.overlay_width_px < 16:
             raise ConfigError("qa.overlay_frames must be >= 0 and qa.overlay_width_px >= 16")
         if not 1 <= self.jpeg_quality <= 100:
             raise ConfigError(f"qa.jpeg_quality must lie in 1..100, got {self.jpeg_quality}")
+        if self.scrubber_max_frames < 0 or self.scrubber_size_px < 16 or not self.scrubber_fps > 0:
+            raise ConfigError("qa.scrubber_max_frames must be >= 0, qa.scrubber_size_px >= 16 and "
+                              "qa.scrubber_fps > 0")
+        if not 1 <= self.scrubber_jpeg_quality <= 100:
+            raise ConfigError(f"qa.scrubber_jpeg_quality must lie in 1..100, got {self.scrubber_jpeg_quality}")
         if self.heatmap_max_columns < 1 or self.viewer_max_frames < 1:
             raise ConfigError("qa.heatmap_max_columns and qa.viewer_max_frames must be >= 1")
         if not self.flag_reproj_error_px > 0 or self.flag_min_views < 1 or self.flag_merge_gap_frames < 0:
