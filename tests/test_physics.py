@@ -15,6 +15,8 @@ from ringcap.physics import (PHYSICS_SCHEMA, PhysicsSettings, SmplSequence, Trac
                              build_humanoids, perturb, person_body, physics_metrics, to_table, track_bout)
 from ringcap.physics.floor import (TOES, bend_leg, floor_consistent_qpos, floor_lift, hinge_columns, lowest_point_z,
                                   smooth_qpos)
+from ringcap.ground import floor_frame
+from ringcap.physics.frame import invert, move_points, sequence_in_frame
 from ringcap.physics.ilqr import CostExpansion, SolverState, Trajectory, ilqr_iteration, solve
 from ringcap.physics.mpc import build_reference
 from ringcap.physics.problem import PersonProblem, replace_outlier_knots
@@ -433,3 +435,89 @@ def test_generator_compiles_extreme_shapes_with_proper_capsules():
         assert (length >= MIN_CAPSULE_LENGTH_M - 1e-12).all()
     model = build_humanoids(persons, PhysicsSettings().humanoid, collision_margin_m=0.01)
     assert len(model.persons) == 2
+
+
+def _moved_world() -> np.ndarray:
+    """(4, 4) old world -> the issue's other world: rotated 10 deg off vertical, turned 40 deg about it, the floor
+    at z = -1.3 m."""
+    out = np.eye(4)
+    out[:3, :3] = (Rotation.from_euler("z", 40, degrees=True) * Rotation.from_euler("x", 10, degrees=True)).as_matrix()
+    out[:3, 3] = [0.7, -2.1, -1.3]
+    return out
+
+
+def test_physics_gives_the_same_motion_in_a_moved_world_frame(body, bout):
+    """The fit moved to another world frame, simulated in its floor frame (the same floor, another in-plane origin
+    and x axis) and mapped back: the same joints (2 mm) and metrics (1 % or 0.5 mm)."""
+    settings = PhysicsSettings(tracking=TrackingSettings(horizon_s=0.05, first_iterations=1, threads=1))
+    fit = perturb(SmplSequence(bout.frames[:5], bout.person_ids, bout.betas, bout.global_orient[:, :5],
+                               bout.body_pose[:, :5], bout.transl[:, :5]), np.random.default_rng(1), push_m=0.0)
+    model = build_bout_model(body, fit, settings)
+    pelvis = np.stack([p.rest_joints[0] for p in model.persons])
+    w2f = floor_frame(np.array([0.0, 0.0, 1.0]), 0.0, fit.transl[:, 0].mean(axis=0))
+    original = track_bout(model, fit, 30.0, settings, world_to_floor=w2f)
+    world = _moved_world()
+    turn = np.eye(4)  # the moved bout's floor frame: the same floor, origin and x axis elsewhere in it
+    turn[:3, :3] = Rotation.from_euler("z", 25, degrees=True).as_matrix()
+    turn[:3, 3] = [0.4, -0.3, 0.0]
+    moved = track_bout(model, sequence_in_frame(fit, world, pelvis), 30.0, settings,
+                       world_to_floor=turn @ w2f @ invert(world))
+    assert np.isclose(moved.world_to_floor[2, 3] - (turn @ w2f @ invert(world))[2, 3], 0.0)
+    back = move_points(moved.joints, invert(world))
+    assert np.abs(back - original.joints).max() < 0.002
+    assert np.abs(move_points(moved.qpos[..., :3], invert(world)) - original.qpos[..., :3]).max() < 0.002
+    # the table is in the bout's world: its joints are the moved ones
+    np.testing.assert_allclose(np.asarray(to_table(moved)["smpl24_m"][0].as_py()), moved.joints[0, 0].reshape(-1))
+    a = physics_metrics(original, model, fit)
+    b = physics_metrics(moved, model, sequence_in_frame(fit, world, pelvis))
+    for key in ("mpjpe_ref_mm", "reference_correction_mm", "floor_penetration_max_mm", "foot_skate_mm",
+                "kinematic_floor_penetration_max_mm", "penetration_max_mm", "residual_force_pct_median"):
+        assert b[key] == pytest.approx(a[key], rel=0.01, abs=0.5), key
+    assert a["falls"] == b["falls"] == 0
+    assert a["kinematic_floor_penetration_max_mm"] > 10.0  # the fit was sunk 2 cm: the floor is where it should be
+    # in the moved world's own z the same fit floats or sinks by metres: the metrics measure in the floor frame
+    assert np.abs(move_points(fit.transl, world)[..., 2] - fit.transl[..., 2]).max() > 0.5
+
+
+def test_people_who_come_and_go(body, bout):
+    """Person 1 absent for a stretch, a third person present for the second half: simulated over their frames,
+    parked (no contact) elsewhere, no fall, metrics over present frames, per person."""
+    T = 8
+    sl = slice(0, T)
+    third = lambda a: a[:1, sl]  # noqa: E731  (the first boxer's motion, 3 m away)
+    transl = np.concatenate([bout.transl[:, sl], third(bout.transl) + np.array([3.0, 0.0, 0.0])])
+    present = np.ones((3, T), dtype=bool)
+    present[1, 2:5] = False  # out of view for three frames
+    present[2, :4] = False  # walks in at frame 4
+    hold = lambda a: a.copy()  # noqa: E731
+    fit = SmplSequence(bout.frames[sl], np.array([0, 1, 7]), np.concatenate([bout.betas, bout.betas[:1]]),
+                       np.concatenate([bout.global_orient[:, sl], third(bout.global_orient)]),
+                       np.concatenate([bout.body_pose[:, sl], third(bout.body_pose)]), hold(transl), present)
+    # the fit's table has no rows for absent persons: from_table gives the same mask
+    rows = [{"frame": int(f), "person_id": int(fit.person_ids[k]), "betas": fit.betas[k].tolist(),
+             "global_orient": fit.global_orient[k, t].tolist(), "body_pose": fit.body_pose[k, t].reshape(-1).tolist(),
+             "transl": fit.transl[k, t].tolist()} for k in range(3) for t, f in enumerate(fit.frames) if present[k, t]]
+    table_fit = SmplSequence.from_table(pa.Table.from_pylist(rows))
+    np.testing.assert_array_equal(table_fit.present, present)
+    np.testing.assert_allclose(table_fit.transl[1, 2], fit.transl[1, 1])  # absent frames hold the nearest present
+    np.testing.assert_allclose(table_fit.transl[2, 0], fit.transl[2, 4])
+    settings = PhysicsSettings(tracking=TrackingSettings(horizon_s=0.05, first_iterations=1, threads=1))
+    model = build_bout_model(body, table_fit, settings)
+    result = track_bout(model, table_fit, 30.0, settings, bout="t")
+    assert np.all(np.isfinite(result.joints))
+    here = result.joints[present]
+    assert np.abs(here[..., :2]).max() < 20.0  # present persons are in the ring, not parked
+    reference = result.reference_joints
+    err = np.linalg.norm(result.joints - reference, axis=-1).mean(axis=-1)  # (K, T) m
+    assert err[present].max() < 0.1  # entering (frames 4 and 5 of persons 2 and 1) without an explosion
+    table = to_table(result)
+    assert table.num_rows == int(present.sum())
+    assert sorted(set(zip(table["person_id"].to_pylist(), table["frame"].to_pylist()))) == sorted(
+        (int(fit.person_ids[k]), int(f)) for k in range(3) for t, f in enumerate(fit.frames) if present[k, t])
+    metrics = physics_metrics(result, model, table_fit)
+    assert metrics["falls"] == 0 and metrics["present_frames"] == int(present.sum())
+    assert metrics["floor_penetration_max_mm"] < 5.0 and metrics["penetration_max_mm"] < 5.0
+    assert set(metrics["per_person"]) == {"0", "1", "7"}
+    assert [metrics["per_person"][p]["present_frames"] for p in ("0", "1", "7")] == [8, 5, 4]
+    for figures in metrics["per_person"].values():
+        assert figures["mpjpe_ref_mm"] < 60.0 and figures["falls"] == 0

@@ -67,5 +67,12 @@ properties:
     type: string
     default: ""
     description: Comma-separated names of camera sets (config `camera_sets`) to reconstruct; empty means every set.
+  floor:
+    type: string
+    default: ""
+    pattern: "^(|[zZ]=[-+]?[0-9.]+([eE][-+]?[0-9]+)?|([-+]?[0-9.]+([eE][-+]?[0-9]+)?,){3}[-+]?[0-9.]+([eE][-+]?[0-9]+)?)$"
+    description: >
+      Optional floor of the bout in the calibration's world, m: `z=<m>` (a horizontal floor at that height) or a
+      plane `nx,ny,nz,d` (n . x + d = 0). Empty: the ground stage estimates it from the standing feet.
 required: [bout_id, cameras, calibration, fps]
 additionalProperties: false

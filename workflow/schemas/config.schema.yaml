@@ -652,6 +652,197 @@ properties:
         description: The 3D view keeps every k-th frame so that at most this many remain, frames.
         type: integer
         default: 3000
+      scrubber_fps:
+        description: Frames per bout-second the frame scrubber keeps and plays at, frames/s.
+        type: number
+        default: 5.0
+      scrubber_max_frames:
+        description: At most this many frames per camera in the frame scrubber, frames (0 = no scrubber).
+        type: integer
+        default: 600
+      scrubber_size_px:
+        description: Longer side of each frame scrubber image, px.
+        type: integer
+        default: 240
+      scrubber_jpeg_quality:
+        description: JPEG quality of the frame scrubber images, 1..100 (with 240 px and 5 frames/s, 4 cameras take
+          about 10 MB per bout-minute).
+        type: integer
+        default: 60
+      floor_z_m:
+        description: Height of the floor the feet check measures from (world frame, Z up), m; as physics.floor_z_m.
+        type: number
+        default: 0.0
+      checks:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: Levels of the checks behind each bout x camera set's verdict (metrics.json `verdict`, top of
+          the QA page; ringcap.qa.checks). Each check has a `warn` and a `fail` level in its unit (null = never);
+          crossing one adds that severity and a reason. Checks need no ground truth.
+        properties:
+          keypoint_confidence_warn:
+            description: 'Per camera: mean keypoint confidence of its detections (rows with any confident keypoint),
+              0..1; lower is bad (the 2D model does not see people). Level at which it warns (null = never).'
+            type: [number, 'null']
+            default: 0.4
+          keypoint_confidence_fail:
+            description: 'Per camera: mean keypoint confidence of its detections (rows with any confident keypoint),
+              0..1; lower is bad (the 2D model does not see people). Level at which it fails (null = never).'
+            type: [number, 'null']
+            default: 0.25
+          associated_share_warn:
+            description: 'Per camera: share of its detections the association matched with another view, 0..1; lower
+              is bad (detections that are not people, or a wrong calibration). Level at which it warns (null = never).'
+            type: [number, 'null']
+            default: 0.5
+          associated_share_fail:
+            description: 'Per camera: share of its detections the association matched with another view, 0..1; lower
+              is bad (detections that are not people, or a wrong calibration). Level at which it fails (null = never).'
+            type: [number, 'null']
+            default: 0.2
+          track_segment_s_warn:
+            description: 'Per camera (video 2D source): median length of its per-view track segments, s; lower is bad
+              (fragmented tracks). Level at which it warns (null = never).'
+            type: [number, 'null']
+            default: 1.0
+          track_segment_s_fail:
+            description: 'Per camera (video 2D source): median length of its per-view track segments, s; lower is bad
+              (fragmented tracks). Level at which it fails (null = never).'
+            type: [number, 'null']
+            default: null
+          extra_persons_warn:
+            description: 'Persons triangulated beyond the sheet''s n_boxers, persons; higher is bad. Level at which
+              it warns (null = never).'
+            type: [number, 'null']
+            default: 0
+          extra_persons_fail:
+            description: 'Persons triangulated beyond the sheet''s n_boxers, persons; higher is bad. Level at which
+              it fails (null = never).'
+            type: [number, 'null']
+            default: null
+          missing_persons_warn:
+            description: 'Boxers of the sheet''s n_boxers never triangulated, persons; higher is bad. Level at which
+              it warns (null = never).'
+            type: [number, 'null']
+            default: 0
+          missing_persons_fail:
+            description: 'Boxers of the sheet''s n_boxers never triangulated, persons; higher is bad. Level at which
+              it fails (null = never).'
+            type: [number, 'null']
+            default: null
+          reprojection_error_px_warn:
+            description: 'Per person: median reprojection error of the triangulated joints, px; higher is bad. Level
+              at which it warns (null = never).'
+            type: [number, 'null']
+            default: 10.0
+          reprojection_error_px_fail:
+            description: 'Per person: median reprojection error of the triangulated joints, px; higher is bad. Level
+              at which it fails (null = never).'
+            type: [number, 'null']
+            default: 25.0
+          views_per_joint_warn:
+            description: 'Per person: median number of views of a triangulated joint, views; lower is bad (a boxer
+              seen by two cameras only is weak evidence). Level at which it warns (null = never).'
+            type: [number, 'null']
+            default: 3.0
+          views_per_joint_fail:
+            description: 'Per person: median number of views of a triangulated joint, views; lower is bad (a boxer
+              seen by two cameras only is weak evidence). Level at which it fails (null = never).'
+            type: [number, 'null']
+            default: null
+          filled_share_warn:
+            description: 'Per person: share of present joints filled by spline or EKF instead of triangulated, 0..1;
+              higher is bad. Level at which it warns (null = never).'
+            type: [number, 'null']
+            default: 0.3
+          filled_share_fail:
+            description: 'Per person: share of present joints filled by spline or EKF instead of triangulated, 0..1;
+              higher is bad. Level at which it fails (null = never).'
+            type: [number, 'null']
+            default: 0.7
+          bone_length_cv_warn:
+            description: 'Per person: median over limbs of the limb length''s coefficient of variation (std / mean)
+              over the bout, 0..1; higher is bad. Level at which it warns (null = never).'
+            type: [number, 'null']
+            default: 0.15
+          bone_length_cv_fail:
+            description: 'Per person: median over limbs of the limb length''s coefficient of variation (std / mean)
+              over the bout, 0..1; higher is bad. Level at which it fails (null = never).'
+            type: [number, 'null']
+            default: 0.35
+          fit_residual_mm_warn:
+            description: 'Per person: median over frames of the mean distance between fitted and triangulated COCO17
+              joints, mm; higher is bad. Level at which it warns (null = never).'
+            type: [number, 'null']
+            default: 50.0
+          fit_residual_mm_fail:
+            description: 'Per person: median over frames of the mean distance between fitted and triangulated COCO17
+              joints, mm; higher is bad. Level at which it fails (null = never).'
+            type: [number, 'null']
+            default: 120.0
+          fit_reprojection_px_warn:
+            description: 'Per person: median distance between the fitted joints projected into each camera and its 2D
+              detections, px; higher is bad. Level at which it warns (null = never).'
+            type: [number, 'null']
+            default: 15.0
+          fit_reprojection_px_fail:
+            description: 'Per person: median distance between the fitted joints projected into each camera and its 2D
+              detections, px; higher is bad. Level at which it fails (null = never).'
+            type: [number, 'null']
+            default: 40.0
+          reference_correction_mm_warn:
+            description: 'Physics: mean distance the floor-consistent reference moved the fit''s joints
+              (stages.physics.reference_correction_mm), mm; higher is bad. Level at which it warns (null = never).'
+            type: [number, 'null']
+            default: 30.0
+          reference_correction_mm_fail:
+            description: 'Physics: mean distance the floor-consistent reference moved the fit''s joints
+              (stages.physics.reference_correction_mm), mm; higher is bad. Level at which it fails (null = never).'
+            type: [number, 'null']
+            default: 80.0
+          lost_share_warn:
+            description: 'Per person: share of frames where the physics lost tracking, 0..1; higher is bad. Level at
+              which it warns (null = never).'
+            type: [number, 'null']
+            default: 0.05
+          lost_share_fail:
+            description: 'Per person: share of frames where the physics lost tracking, 0..1; higher is bad. Level at
+              which it fails (null = never).'
+            type: [number, 'null']
+            default: 0.25
+          falls_warn:
+            description: 'Per person: physics lost-tracking events (falls), count; higher is bad. Level at which it
+              warns (null = never).'
+            type: [number, 'null']
+            default: 0
+          falls_fail:
+            description: 'Per person: physics lost-tracking events (falls), count; higher is bad. Level at which it
+              fails (null = never).'
+            type: [number, 'null']
+            default: null
+          residual_force_pct_warn:
+            description: 'Physics: median root residual force (stages.physics.residual_force_pct_median), % of body
+              weight; higher is bad. Level at which it warns (null = never).'
+            type: [number, 'null']
+            default: 25.0
+          residual_force_pct_fail:
+            description: 'Physics: median root residual force (stages.physics.residual_force_pct_median), % of body
+              weight; higher is bad. Level at which it fails (null = never).'
+            type: [number, 'null']
+            default: 60.0
+          feet_height_m_warn:
+            description: 'Per person: distance of the lower foot (SMPL ankles and feet) from the floor (qa.floor_z_m)
+              at the median frame, physics motion where it ran else the fit, above or below, m; higher is bad. Level
+              at which it warns (null = never).'
+            type: [number, 'null']
+            default: 0.1
+          feet_height_m_fail:
+            description: 'Per person: distance of the lower foot (SMPL ankles and feet) from the floor (qa.floor_z_m)
+              at the median frame, physics motion where it ran else the fit, above or below, m; higher is bad. Level
+              at which it fails (null = never).'
+            type: [number, 'null']
+            default: 0.3
   fit:
     type: object
     default: {}
@@ -789,7 +980,7 @@ properties:
           smooth_scale: 1.0
           data_2d_scale: 1.0
       gm_sigma_px:
-        description: Geman-McClure scale of the 2D term, px.
+        description: Geman-McClure scale of the 2D term, px (reference px, see reference_px_per_m).
         type: number
         default: 20.0
       min_confidence_2d:
@@ -832,6 +1023,20 @@ properties:
         description: LBFGS history size, count.
         type: integer
         default: 20
+      reference_px_per_m:
+        description: The 2D term's weight and gm_sigma_px are per px of a view that images 1 m at the person as this many px (about the synthetic 640x480 ring rig's scale); each view's residuals are rescaled by this / (f / depth), so that the 2D-3D balance does not depend on image resolution or distance; null = raw px. px/m.
+        type:
+        - number
+        - "null"
+        default: 85.0
+      views_full_confidence:
+        description: A joint triangulated from n views gets confidence_triangulated * min(1, (n - 1) / (views_full_confidence - 1)); two-view points have no redundancy and a weak depth, so their 2D evidence decides more; 1 or 2 = all views alike. Views.
+        type: integer
+        default: 1
+      precondition:
+        description: Optimise each parameter in units that move the keypoints about equally (a diagonal preconditioner from the body's lever arms, ringcap.fit.model.parameter_scales); LBFGS converges in far fewer iterations.
+        type: boolean
+        default: true
       double_precision:
         description: Optimise in float64 (else float32).
         type: boolean
@@ -1065,10 +1270,77 @@ properties:
             type: number
             default: 0.6
       floor_z_m:
-        description: Height of the floor in the world frame, m.
-        type: number
-        default: 0.0
+        description: Optional override of the floor, m; null (default) takes the ground stage's plane
+          (results/ground). Set, the physics floor is the horizontal plane z = floor_z_m of the calibration's world;
+          the simulation, its floor contact and its floor, skate and contact metrics all use that plane.
+        type: [number, "null"]
+        default: null
     additionalProperties: false
+  ground:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: The floor plane of each bout x camera set from the triangulated standing feet (when the sheet gives
+      no `floor`), and the floor frame the physics runs in; ringcap.ground.
+    properties:
+      ankle_height_m:
+        description: Height of the COCO ankle keypoint above the sole of a flat foot for a person of the body model's
+          mean leg length (scaled by each person's leg length), m; null measures it on the fit's body model.
+        type: [number, "null"]
+        default: null
+      still_speed_m_s:
+        description: A foot slower than this (over still_window_s) is standing, m/s.
+        type: number
+        default: 0.3
+      still_window_s:
+        description: The foot's speed is its displacement over this centred window (averaging out the
+          triangulation's frame-to-frame noise), s.
+        type: number
+        default: 0.2
+      max_jump_m:
+        description: A foot moving more than this between two frames is a jump (not standing), m.
+        type: number
+        default: 0.15
+      min_still_feet:
+        description: Fewest standing-foot samples (person-frames) a floor is fitted to; fewer is an error.
+        type: integer
+        default: 20
+      min_extent_m:
+        description: Spread (standard deviation along the plane) the standing feet need for the floor's tilt to be
+          fitted; below, the tilt the feet cannot show is the calibration's z axis (or the people's up), m.
+        type: number
+        default: 0.3
+      ransac_threshold_m:
+        description: Inlier distance of the RANSAC plane, m.
+        type: number
+        default: 0.03
+      ransac_iterations:
+        description: RANSAC plane hypotheses, count.
+        type: integer
+        default: 400
+      max_up_angle_deg:
+        description: Largest angle between the floor's normal and the people's mean spine direction (pelvis to neck);
+          beyond, the floor is refused as incoherent, degrees.
+        type: number
+        default: 40.0
+      inconsistent_foot_m:
+        description: A person whose median foot height over the floor is beyond this is named inconsistent, m.
+        type: number
+        default: 0.1
+      sheet_disagreement_m:
+        description: A sheet `floor` farther than this from the feet's floor (at the people's mean position) is
+          warned about in the ground json, m.
+        type: number
+        default: 0.2
+      preferred_views:
+        description: The plane is fitted to feet triangulated from at least this many cameras when there are
+          min_still_feet of them, else to all, count.
+        type: integer
+        default: 3
+      seed:
+        description: RANSAC random seed.
+        type: integer
+        default: 0
 required:
 - bouts
 - camera_sets

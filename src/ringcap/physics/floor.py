@@ -182,7 +182,7 @@ def floor_consistent_qpos(model: HumanoidModel, seq: SmplSequence, floor_z_m: fl
             body_lift = upper_envelope(np.maximum(0.0, foot_depth.min(axis=1)))
             leg_lift = np.stack([upper_envelope(np.maximum(0.0, foot_depth[:, i] - body_lift))
                                  for i in range(len(LEGS))], axis=1)
-            for t in np.flatnonzero(leg_lift.max(axis=1) > 0.0):
+            for t in np.flatnonzero(leg_lift.max(axis=1) > 0.0).tolist():
                 d.qpos[ix.qpos] = q[t]
                 mujoco.mj_kinematics(m, d)
                 for leg, lift in zip(LEGS, leg_lift[t]):

@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 
 from ringcap.eval import floor_penetration_mm, foot_skating_mm, interpenetration_depth_mm, mpjpe_mm, person_mapping
+from ringcap.physics.frame import result_in_frame, sequence_in_frame
 from ringcap.physics.humanoid import HumanoidModel
 from ringcap.physics.mpc import PhysicsResult, body_segments
 from ringcap.physics.reference import SmplSequence, person_qpos
@@ -87,45 +88,80 @@ def per_frame_plausibility(result: PhysicsResult, model: HumanoidModel, fit: Smp
     return out
 
 
-def physics_metrics(result: PhysicsResult, model: HumanoidModel, fit: SmplSequence,
-                    gt_joints: np.ndarray | None = None, floor_z_m: float = 0.0, seconds: float | None = None
-                    ) -> dict[str, Any]:
-    """Metrics of the simulated motion against the kinematic fit (and ground-truth joints (K, T, 24, 3) m when
-    given, (G, T, 24, 3) on the same frames, any person order: persons are matched on the kinematic fit);
-    ``seconds`` is the stage's run time when known."""
-    kin_joints, kin_caps = kinematic_bodies(model, fit)
-    radii = result.radii
-    weight_pct = result.residual_force_n / result.body_weight_n[:, None] * 100.0
-    out: dict[str, Any] = {
-        "frames": int(result.lost.shape[1]), "persons": int(result.lost.shape[0]),
-        "mpjpe_ref_mm": float(mpjpe_mm(result.joints, kin_joints)),
+def _masked(values: np.ndarray, present: np.ndarray) -> np.ndarray:
+    """(K, T, ...) float -> a copy with NaN where the person is absent ((K, T) bool ``present`` False)."""
+    out = np.array(values, dtype=np.float64, copy=True)
+    out[~present] = np.nan
+    return out
+
+
+def _nanmax(values: np.ndarray) -> float:
+    finite = np.asarray(values)[np.isfinite(values)]
+    return float(finite.max()) if finite.size else 0.0
+
+
+def _figures(result: PhysicsResult, kin_joints: np.ndarray, kin_caps: np.ndarray, present: np.ndarray,
+             persons: list[int]) -> dict[str, Any]:
+    """Tracking and plausibility figures of the persons ``persons`` over their present frames (floor frame)."""
+    sel = lambda a: _masked(a[persons], present[persons])  # noqa: E731
+    joints, caps, kin_j, kin_c = sel(result.joints), sel(result.capsules), sel(kin_joints), sel(kin_caps)
+    radii = result.radii[persons]
+    ref = sel(result.reference_joints) if result.reference_joints is not None else None
+    weight_pct = (result.residual_force_n / result.body_weight_n[:, None] * 100.0)[persons][present[persons]]
+    lost = result.lost[persons] & present[persons]
+    starts = np.diff(lost.astype(np.int8), axis=1, prepend=0) > 0
+    many = len(persons) > 1
+    return {
+        "present_frames": int(present[persons].sum()),
+        "mpjpe_ref_mm": float(mpjpe_mm(joints, kin_j)),
         # against the floor-consistent reference actually tracked, and how far that is from the fit
-        "mpjpe_tracked_reference_mm": float(mpjpe_mm(result.joints, result.reference_joints))
-        if result.reference_joints is not None else None,
-        "reference_correction_mm": float(mpjpe_mm(result.reference_joints, kin_joints))
-        if result.reference_joints is not None else None,
-        "penetration_max_mm": float(np.nanmax(_pair_penetration_mm(result.capsules, radii)))
-        if result.lost.shape[0] > 1 else 0.0,
-        "floor_penetration_max_mm": float(np.nanmax(floor_penetration_mm(_lowest_z(result.capsules, radii),
-                                                                         floor_z_m))),
-        "foot_skate_mm": foot_skating_mm(_feet(result.joints), floor_z_m=floor_z_m),
-        "falls": int(result.falls.sum()),
-        "lost_frames": int(result.lost.sum()),
-        "residual_force_pct_median": float(np.median(weight_pct)),
-        "residual_force_pct_max": float(np.max(weight_pct)),
-        "kinematic_penetration_max_mm": float(np.nanmax(_pair_penetration_mm(kin_caps, radii)))
-        if result.lost.shape[0] > 1 else 0.0,
-        "kinematic_floor_penetration_max_mm": float(np.nanmax(floor_penetration_mm(_lowest_z(kin_caps, radii),
-                                                                                   floor_z_m))),
-        "kinematic_foot_skate_mm": foot_skating_mm(_feet(kin_joints), floor_z_m=floor_z_m),
-        "timings_s": {k: round(v, 3) for k, v in result.timings_s.items()},
+        "mpjpe_tracked_reference_mm": float(mpjpe_mm(joints, ref)) if ref is not None else None,
+        "reference_correction_mm": float(mpjpe_mm(ref, kin_j)) if ref is not None else None,
+        "penetration_max_mm": _nanmax(_pair_penetration_mm(caps, radii)) if many else 0.0,
+        "floor_penetration_max_mm": _nanmax(floor_penetration_mm(_lowest_z(caps, radii))),
+        "foot_skate_mm": foot_skating_mm(_feet(joints)),
+        "falls": int(starts.sum()),
+        "lost_frames": int(lost.sum()),
+        "residual_force_pct_median": float(np.median(weight_pct)) if weight_pct.size else None,
+        "residual_force_pct_max": float(np.max(weight_pct)) if weight_pct.size else None,
+        "kinematic_penetration_max_mm": _nanmax(_pair_penetration_mm(kin_c, radii)) if many else 0.0,
+        "kinematic_floor_penetration_max_mm": _nanmax(floor_penetration_mm(_lowest_z(kin_c, radii))),
+        "kinematic_foot_skate_mm": foot_skating_mm(_feet(kin_j)),
     }
+
+
+def physics_metrics(result: PhysicsResult, model: HumanoidModel, fit: SmplSequence,
+                    gt_joints: np.ndarray | None = None, seconds: float | None = None) -> dict[str, Any]:
+    """Metrics of the simulated motion against the kinematic fit (and ground-truth joints (G, T, 24, 3) m on the
+    same frames when given, any person order: persons are matched on the kinematic fit), over the frames where
+    each person is present (``fit.present``), overall and per person (``per_person``, keyed by person id);
+    ``seconds`` is the stage's run time when known. Floor, skate and contact figures are measured in the floor
+    frame of the simulation (``result.world_to_floor``; floor z = 0), distances between joints are frame-free."""
+    w2f = result.world_to_floor if result.world_to_floor is not None else np.eye(4)
+    pelvis = np.stack([p.rest_joints[0] for p in model.persons])
+    floor_result = result_in_frame(result, w2f)
+    floor_fit = sequence_in_frame(fit, w2f, pelvis)
+    kin_joints, kin_caps = kinematic_bodies(model, floor_fit)
+    present = fit.present
+    K = result.lost.shape[0]
+    out: dict[str, Any] = {"frames": int(result.lost.shape[1]), "persons": int(K),
+                           **_figures(floor_result, kin_joints, kin_caps, present, list(range(K))),
+                           "timings_s": {k: round(v, 3) for k, v in result.timings_s.items()},
+                           "world_to_floor": [[float(v) for v in row] for row in w2f]}
+    per_person = {str(int(pid)): _figures(floor_result, kin_joints, kin_caps, present, [k])
+                  for k, pid in enumerate(result.person_ids)}
     if gt_joints is not None:
-        mapping = person_mapping(kin_joints.transpose(1, 0, 2, 3), gt_joints.transpose(1, 0, 2, 3))
+        kin_world = _masked(kinematic_bodies(model, fit)[0], present)
+        mapping = person_mapping(kin_world.transpose(1, 0, 2, 3), gt_joints.transpose(1, 0, 2, 3))
         mine = sorted(mapping)
         truth = gt_joints[[mapping[k] for k in mine]]
-        out["mpjpe_mm"] = float(mpjpe_mm(result.joints[mine], truth))
-        out["kinematic_mpjpe_mm"] = float(mpjpe_mm(kin_joints[mine], truth))
+        out["mpjpe_mm"] = float(mpjpe_mm(_masked(result.joints, present)[mine], truth))
+        out["kinematic_mpjpe_mm"] = float(mpjpe_mm(kin_world[mine], truth))
+        for k in mine:
+            pp = per_person[str(int(result.person_ids[k]))]
+            pp["mpjpe_mm"] = float(mpjpe_mm(_masked(result.joints, present)[k], gt_joints[mapping[k]]))
+            pp["kinematic_mpjpe_mm"] = float(mpjpe_mm(kin_world[k], gt_joints[mapping[k]]))
+    out["per_person"] = per_person
     if seconds is not None:
         out["seconds"] = float(seconds)
     return out

@@ -26,6 +26,7 @@ from ringcap.physics.reference import SmplSequence, qvel_from_qpos, resample_qpo
 from ringcap.physics.settings import PhysicsSettings
 
 LIFT_CLEARANCE_M = 0.002
+PARK_M = 100.0  # an absent person waits this far (plus 10 m per person) along the floor frame's x, contacts off
 
 
 @dataclass
@@ -67,6 +68,10 @@ class PhysicsResult:
     timings_s: dict[str, float] = field(default_factory=dict)
     reference_joints: np.ndarray | None = None
     plausibility: dict[str, np.ndarray] | None = None  # before / after per frame (metrics.per_frame_plausibility)
+    # (4, 4) world -> floor frame: the arrays above are in the world when it is set by track_bout; the simulation
+    # ran in the floor frame (floor z = 0); None: the arrays are in the frame the simulation ran in
+    world_to_floor: np.ndarray | None = None
+    present: np.ndarray | None = None  # (K, T) bool the person existed (was simulated) there; None: everywhere
 
     @property
     def falls(self) -> np.ndarray:
@@ -150,9 +155,11 @@ class Tracker:
         self.full = model
         self.full.model.opt.timestep = dt
         self.K = len(model.persons)
-        self.ref = build_reference(model, seq, self.n_sub, self.horizon + self.n_sub, settings.floor_z_m,
+        self.ref = build_reference(model, seq, self.n_sub, self.horizon + self.n_sub, 0.0,
                                    settings.tracking.flat_toes, settings.tracking.level_feet,
                                    settings.tracking.reference_smoothing_frames, settings.tracking.bend_legs)
+        self.present = seq.present
+        self.parked_steps = self._park_reference()
         self.blocks = []
         self.problems = []
         for k in range(self.K):
@@ -172,7 +179,47 @@ class Tracker:
         for k, ix in enumerate(model.index):
             owner[ix.geom] = k
         self.geom_owner = owner
+        self._contype = [model.model.geom_contype[ix.geom].copy() for ix in model.index]
+        self._conaffinity = [model.model.geom_conaffinity[ix.geom].copy() for ix in model.index]
         self.timings = {"derivatives_s": 0.0, "cost_s": 0.0, "backward_s": 0.0, "rollouts_s": 0.0, "commit_s": 0.0}
+
+    # --- presence -----------------------------------------------------------------------------------------------
+    def _park_reference(self) -> np.ndarray:
+        """(K, N) bool: the steps where a person waits parked, those between frames f and f + 1 where the person is
+        absent at either. Its own reference there holds its nearest present pose (what a plan reaching past its
+        last frame tracks); the others see it parked (:meth:`_other_poses`)."""
+        step = np.arange(self.ref.qpos.shape[1])
+        T = self.seq.n_frames
+        lo, hi = np.minimum(step // self.n_sub, T - 1), np.minimum(-(-step // self.n_sub), T - 1)
+        return ~(self.present[:, lo] & self.present[:, hi])
+
+    def _parked_qpos(self, k: int, step: int) -> np.ndarray:
+        q = self.ref.qpos[k, step].copy()
+        q[0] += PARK_M + 10.0 * k
+        return q
+
+    def _set_contacts(self, k: int, on: bool) -> None:
+        """Person k's geoms collide (their generated bits) or not at all (parked)."""
+        m, ix = self.full.model, self.full.index[k]
+        m.geom_contype[ix.geom] = self._contype[k] if on else 0
+        m.geom_conaffinity[ix.geom] = self._conaffinity[k] if on else 0
+
+    def _park(self, k: int, step: int) -> None:
+        self._set_person(k, self._parked_qpos(k, step), np.zeros(69))
+        self.d.ctrl[self.full.index[k].ctrl] = self.ref.ctrl[k, step]
+        self._set_contacts(k, False)
+        self.plans[k], self.gains[k] = None, None
+
+    def _enter(self, k: int, step: int) -> None:
+        """Person k appears at ``step``: the reference pose and velocity, lifted clear of the floor."""
+        m, d, ix = self.full.model, self.d, self.full.index[k]
+        self._set_contacts(k, True)
+        self._set_person(k, self.ref.qpos[k, step], self.ref.qvel[k, step])
+        mujoco.mj_kinematics(m, d)
+        low = lowest_point_z(m, d, ix.geom)
+        if low < LIFT_CLEARANCE_M:
+            d.qpos[ix.qpos[2]] += LIFT_CLEARANCE_M - low
+        self.plans[k], self.gains[k] = None, None
 
     # --- state plumbing -----------------------------------------------------------------------------------------
     def _person_state(self, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -187,20 +234,24 @@ class Tracker:
         """Reference state at frame 0, each person lifted clear of the floor and pairs pushed apart horizontally
         until their capsules no longer overlap (the simulation cannot start inside a contact)."""
         m, d = self.full.model, self.d
+        here = [k for k in range(self.K) if not self.parked_steps[k, 0]]
         for k in range(self.K):
             self._set_person(k, self.ref.qpos[k, 0], self.ref.qvel[k, 0])
+            if k not in here:
+                self._park(k, 0)
         mujoco.mj_kinematics(m, d)
-        for k, ix in enumerate(self.full.index):
-            low = lowest_point_z(m, d, ix.geom) - self.s.floor_z_m
+        for k in here:
+            ix = self.full.index[k]
+            low = lowest_point_z(m, d, ix.geom)  # the floor frame: floor at z = 0
             if low < LIFT_CLEARANCE_M:
                 d.qpos[ix.qpos[2]] += LIFT_CLEARANCE_M - low
         for _ in range(50):
             mujoco.mj_forward(m, d)
             depth = self._cross_depths()
-            if depth.max() <= 0.0:
+            if depth.max() <= 0.0 or not here:
                 break
-            for k in range(1, self.K):
-                away = d.qpos[self.full.index[k].qpos[:2]] - d.qpos[self.full.index[0].qpos[:2]]
+            for k in here[1:]:
+                away = d.qpos[self.full.index[k].qpos[:2]] - d.qpos[self.full.index[here[0]].qpos[:2]]
                 away /= max(np.linalg.norm(away), 1e-9)
                 d.qpos[self.full.index[k].qpos[:2]] += 0.005 * away
         mujoco.mj_forward(m, d)
@@ -227,10 +278,12 @@ class Tracker:
             plan = self.plans[j]
             if plan is None:
                 sl = slice(start, start + self.horizon + 1)
-                out[j] = (self.ref.body_pos[j, sl], self.ref.body_quat[j, sl])
+                pos, quat = self.ref.body_pos[j, sl].copy(), self.ref.body_quat[j, sl]
             else:
                 offset = start - self.plan_start[j]  # the plan was made at an earlier step
-                out[j] = (plan.extras.body_pos[offset:], plan.extras.body_quat[offset:])
+                pos, quat = plan.extras.body_pos[offset:].copy(), plan.extras.body_quat[offset:]
+            pos[self.parked_steps[j, start: start + len(pos)], :, 0] += PARK_M + 10.0 * j  # absent: far away
+            out[j] = (pos, quat)
         return out
 
     def _plan_person(self, k: int, start: int, iterations: int, others: dict) -> dict[str, float]:
@@ -272,23 +325,28 @@ class Tracker:
         self.gains[k] = new_gains if new_gains is not None and new_gains.K.shape[0] == self.horizon else None
         return stats
 
-    def _plan(self, start: int, iterations: int, pool: ThreadPoolExecutor | None) -> None:
-        others = [self._other_poses(k, start) for k in range(self.K)]  # Jacobi: everyone sees the last plans
+    def _plan(self, start: int, iterations: int, pool: ThreadPoolExecutor | None, active: list[int]) -> None:
+        """Plan the ``active`` persons; one without a plan (just entered) gets ``first_iterations``."""
+        others = {k: self._other_poses(k, start) for k in active}  # Jacobi: everyone sees the last plans
+        count = {k: self.s.tracking.first_iterations if self.plans[k] is None else iterations for k in active}
         if pool is None:
-            results = [self._plan_person(k, start, iterations, others[k]) for k in range(self.K)]
+            results = [self._plan_person(k, start, count[k], others[k]) for k in active]
         else:
-            results = list(pool.map(lambda k: self._plan_person(k, start, iterations, others[k]), range(self.K)))
+            results = list(pool.map(lambda k: self._plan_person(k, start, count[k], others[k]), active))
         for r in results:
             for key, value in r.items():
                 self.timings[key] += value
 
-    def _commit(self) -> np.ndarray:
-        """Apply the first frame of every plan (with feedback) to the joint model; returns the last ctrl (K, 69)."""
+    def _commit(self, active: list[int]) -> np.ndarray:
+        """Apply the first frame of every active person's plan (with feedback) to the joint model; returns the last
+        ctrl (K, 69) (zero for the others, parked)."""
         m, d = self.full.model, self.d
         applied = np.zeros((self.K, 69))
         for i in range(self.n_sub):
-            for k, ix in enumerate(self.full.index):
+            for k in active:
+                ix = self.full.index[k]
                 problem, plan, gains = self.problems[k], self.plans[k], self.gains[k]
+                assert plan is not None  # every active person was planned this frame
                 qpos, qvel = self._person_state(k)
                 x = problem.state_from(qpos, qvel)
                 u = plan.U[i].copy()
@@ -312,27 +370,36 @@ class Tracker:
         pool = ThreadPoolExecutor(max_workers=min(t_s.threads, K)) if t_s.threads > 1 and K > 1 else None
         try:
             for f in range(T - 1):
-                start = f * self.n_sub
+                start, end = f * self.n_sub, (f + 1) * self.n_sub
+                active = [k for k in range(K) if not self.parked_steps[k, start + 1]]
                 if f == 0:
-                    self._plan(start, t_s.first_iterations, pool)  # against the others' references ...
-                    self._plan(start, t_s.first_iterations, pool)  # ... then against their first plans
+                    self._plan(start, t_s.first_iterations, pool, active)  # against the others' references ...
+                    self._plan(start, t_s.first_iterations, pool, active)  # ... then against their first plans
                 else:  # between re-plans the shifted plan, rolled out closed loop, is the plan
-                    self._plan(start, t_s.iterations if f % t_s.replan_every == 0 else 0, pool)
+                    self._plan(start, t_s.iterations if f % t_s.replan_every == 0 else 0, pool, active)
                 t0 = time.perf_counter()
-                applied = self._commit()
+                applied = self._commit(active)
                 self.timings["commit_s"] += time.perf_counter() - t0
-                lost = self._check_lost((f + 1) * self.n_sub)
+                for k in range(K):  # leavers and the absent wait parked, arrivals enter from the reference
+                    if self.parked_steps[k, end]:
+                        self._park(k, end)
+                    elif k not in active:
+                        self._enter(k, end)
+                mujoco.mj_forward(m, d)
+                lost = self._check_lost(end, [k for k in range(K) if not self.parked_steps[k, end]])
                 out.record(self, f + 1, applied, lost)
         finally:
             if pool is not None:
                 pool.shutdown()
         return out.result(self)
 
-    def _check_lost(self, step: int) -> np.ndarray:
-        """Flag persons whose joints drifted from the reference or whose root fell; reset them to the reference."""
+    def _check_lost(self, step: int, persons: list[int]) -> np.ndarray:
+        """Flag ``persons`` whose joints drifted from the reference or whose root fell; reset them to the
+        reference."""
         lost = np.zeros(self.K, dtype=bool)
         ts = self.s.tracking
-        for k, ix in enumerate(self.full.index):
+        for k in persons:
+            ix = self.full.index[k]
             joints = self.d.site_xpos[ix.site]
             err = float(np.linalg.norm(joints - self.ref.joints[k, step], axis=1).mean())
             fell = joints[0, 2] < ts.fall_height_frac * self.ref.joints[k, step, 0, 2]
@@ -376,16 +443,16 @@ class _Recorder:
             self.res_f[k, f] = np.linalg.norm(residual[:3])
             self.res_t[k, f] = np.linalg.norm(residual[3:])
             self.pen[k, f] = depth[k] * 1000.0
-            low = lowest_point_z(m, d, ix.geom) - tr.s.floor_z_m
+            low = lowest_point_z(m, d, ix.geom)
             self.floor[k, f] = max(0.0, -low) * 1000.0
             self.ncon[k, f] = int(np.sum(cross & ((owner[:, 0] == k) | (owner[:, 1] == k))))
             self.lost[k, f] = lost[k]
 
     def result(self, tr: Tracker) -> PhysicsResult:
-        m = tr.full.model
         radii = np.stack([seg[1] for seg in tr.segments])
         weight = np.array([ix.mass_kg * 9.81 for ix in tr.full.index])
         return PhysicsResult(tr.seq.frames.copy(), tr.seq.person_ids.copy(), tr.fps, self.qpos, self.qvel, self.ctrl,
                              self.joints, self.capsules, radii, self.res_f, self.res_t, weight, self.pen, self.floor,
                              self.ncon, self.lost, dict(tr.timings),
-                             tr.ref.joints[:, :: tr.n_sub][:, : self.lost.shape[1]].copy())
+                             tr.ref.joints[:, :: tr.n_sub][:, : self.lost.shape[1]].copy(),
+                             present=tr.present.copy())

@@ -80,14 +80,18 @@ def _vee_skew(m: np.ndarray) -> np.ndarray:
     return 0.5 * np.stack([m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]], -1)
 
 
+# A contact the cost penalises: own geom, point (3,) m, normal towards me (3,), distance m, margin m, weight.
+Contact = tuple[int, np.ndarray, np.ndarray, float, float, float]
+
+
 @dataclass
 class Knots:
     """What a rollout recorded per knot for the cost expansion: own body poses (for the others' block models) and
-    the close cross-person contact pairs (own geom, point (3,), normal away from me (3,), dist)."""
+    the contacts the cost penalises (:data:`Contact`)."""
 
     body_pos: np.ndarray
     body_quat: np.ndarray
-    contacts: list[list[tuple[int, np.ndarray, np.ndarray, float]]]
+    contacts: list[list[Contact]]
 
 
 class PersonProblem:
@@ -166,11 +170,11 @@ class PersonProblem:
         return np.concatenate([dq, x[self.nq:] - x_ref[self.nq:]])
 
     # --- cost ---------------------------------------------------------------------------------------------------
-    def _contacts(self, d: mujoco.MjData) -> list[tuple[int, np.ndarray, np.ndarray, float, float, float]]:
+    def _contacts(self, d: mujoco.MjData) -> list[Contact]:
         """Contacts the cost penalises: (own geom, point (3,), normal towards me (3,), dist m, margin m, weight) for
         geoms of other persons closer than ``collision_margin_m`` (L_collision) and floor contacts that penetrate
         (weight ``w_floor``: the planner avoids stamping through the soft floor contact)."""
-        out = []
+        out: list[Contact] = []
         if d.ncon == 0:
             return out
         geom = d.contact.geom

@@ -34,6 +34,8 @@ class SmplSequence:
         global_orient: (K, T, 3) axis-angle rad.
         body_pose: (K, T, 23, 3) axis-angle rad.
         transl: (K, T, 3) m.
+        present_mask: (K, T) bool, the person exists in that frame (None: everyone everywhere); where absent the
+            parameters hold the person's nearest present frame.
     """
 
     frames: np.ndarray
@@ -42,6 +44,14 @@ class SmplSequence:
     global_orient: np.ndarray
     body_pose: np.ndarray
     transl: np.ndarray
+    present_mask: np.ndarray | None = None
+
+    @property
+    def present(self) -> np.ndarray:
+        """(K, T) bool: the person exists in that frame."""
+        if self.present_mask is None:
+            return np.ones((self.n_persons, self.n_frames), dtype=bool)
+        return self.present_mask
 
     @property
     def n_persons(self) -> int:
@@ -53,27 +63,40 @@ class SmplSequence:
 
     @classmethod
     def from_table(cls, table: pa.Table, where: str = "SMPL table") -> "SmplSequence":
-        """A table with columns frame, person_id (or person), betas, global_orient, body_pose (69), transl; every
-        person must have every frame (the fit fills gaps). Betas are taken from each person's first row."""
+        """A table with columns frame, person_id (or person), betas, global_orient, body_pose (69), transl, one row
+        per frame a person exists in -> the sequence over every frame from the first to the last, ``present_mask``
+        False (and the nearest present frame's parameters held) where a person has no row. Betas are taken from
+        each person's first row."""
         person_col = "person_id" if "person_id" in table.column_names else "person"
         need = {"frame", person_col, "betas", "global_orient", "body_pose", "transl"}
         missing = need - set(table.column_names)
         if missing:
             raise StageError(f"{where}: missing column(s) {', '.join(sorted(missing))}")
-        frame = table["frame"].to_numpy()
-        person = table[person_col].to_numpy()
+        if len(table) == 0:
+            raise StageError(f"{where}: no rows")
+        frame = table["frame"].to_numpy().astype(np.int64)
+        person = table[person_col].to_numpy().astype(np.int64)
         col = lambda name: np.asarray(table[name].combine_chunks().flatten().to_numpy(zero_copy_only=False),  # noqa
                                       dtype=np.float64).reshape(len(table), -1)
         betas, go, bp, tr = col("betas"), col("global_orient"), col("body_pose"), col("transl")
-        frames, persons = np.unique(frame), np.unique(person)
-        if len(table) != len(frames) * len(persons):
-            raise StageError(f"{where}: {len(table)} rows for {len(frames)} frames x {len(persons)} persons; "
-                             "the physics stage needs every person in every frame")
-        order = np.lexsort((frame, person))
+        frames, persons = np.arange(frame.min(), frame.max() + 1), np.unique(person)
+        ti, pi = frame - frames[0], np.searchsorted(persons, person)
         k, t = len(persons), len(frames)
-        shape = lambda a, *s: a[order].reshape(k, t, *s)  # noqa: E731
-        return cls(frames.astype(np.int64), persons.astype(np.int64), shape(betas, betas.shape[1])[:, 0],
-                   shape(go, 3), shape(bp, 23, 3), shape(tr, 3))
+        present = np.zeros((k, t), dtype=bool)
+        present[pi, ti] = True
+        if present.sum() != len(table):
+            raise StageError(f"{where}: a (frame, person) appears twice")
+        row = np.full((k, t), -1)
+        row[pi, ti] = np.arange(len(table))
+        for p in range(k):  # absent frames hold the nearest present frame
+            have = np.flatnonzero(present[p])
+            nearest = have[np.clip(np.searchsorted(have, np.arange(t)), 0, len(have) - 1)]
+            before = have[np.clip(np.searchsorted(have, np.arange(t)) - 1, 0, len(have) - 1)]
+            pick = np.where(np.abs(before - np.arange(t)) <= np.abs(nearest - np.arange(t)), before, nearest)
+            row[p] = row[p, pick]
+        first = np.array([row[p, np.flatnonzero(present[p])[0]] for p in range(k)])
+        return cls(frames, persons, betas[first], go[row].reshape(k, t, 3), bp[row].reshape(k, t, 23, 3),
+                   tr[row].reshape(k, t, 3), None if present.all() else present)
 
 
 def person_qpos(seq: SmplSequence, k: int, body: PersonBody) -> np.ndarray:

@@ -93,7 +93,7 @@ class PhysicsSettings:
 
     humanoid: HumanoidSettings = field(default_factory=HumanoidSettings)
     tracking: TrackingSettings = field(default_factory=TrackingSettings)
-    floor_z_m: float = 0.0
+    floor_z_m: float | None = None  # set: the floor is z = floor_z_m of the world, not the ground stage's plane
 
     def __post_init__(self) -> None:
         self.humanoid.validate()

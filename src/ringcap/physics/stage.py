@@ -32,6 +32,8 @@ import pyarrow as pa
 
 from ringcap.body import BodyModelData
 from ringcap.errors import StageError
+from ringcap.io.tables import PHYSICS_SCHEMA  # the table contract (ringcap.io.tables)
+from ringcap.physics.frame import invert, result_in_frame, sequence_in_frame
 from ringcap.physics.humanoid import HumanoidModel, build_humanoids, person_body
 from ringcap.physics.metrics import per_frame_plausibility
 from ringcap.physics.mpc import PhysicsResult, Tracker
@@ -40,15 +42,6 @@ from ringcap.physics.settings import PhysicsSettings
 
 KIND = "physics"
 
-PHYSICS_SCHEMA = pa.schema([
-    ("frame", pa.int32()), ("person_id", pa.int8()),
-    ("qpos", pa.list_(pa.float64(), 70)), ("qvel", pa.list_(pa.float64(), 69)), ("ctrl", pa.list_(pa.float32(), 69)),
-    ("smpl24_m", pa.list_(pa.float64(), 72)),
-    ("residual_force_n", pa.float32()), ("residual_torque_nm", pa.float32()), ("penetration_mm", pa.float32()),
-    ("floor_penetration_mm", pa.float32()), ("n_contacts", pa.int16()), ("lost", pa.bool_()),
-    ("kinematic_penetration_mm", pa.float32()), ("kinematic_floor_penetration_mm", pa.float32()),
-    ("feet_in_contact", pa.int8()), ("kinematic_feet_in_contact", pa.int8()),
-])
 BEFORE_AFTER = ("kinematic_penetration_mm", "kinematic_floor_penetration_mm", "feet_in_contact",
                 "kinematic_feet_in_contact")
 
@@ -60,19 +53,28 @@ def build_bout_model(body: BodyModelData, fit: SmplSequence, settings: PhysicsSe
 
 
 def track_bout(model: HumanoidModel, fit: SmplSequence, fps: float, settings: PhysicsSettings,
-               bout: str = "") -> PhysicsResult:
-    """Track the kinematic fit (K persons x T frames at ``fps`` Hz) with the physics humanoids -> PhysicsResult."""
+               bout: str = "", world_to_floor: np.ndarray | None = None) -> PhysicsResult:
+    """Track the kinematic fit (K persons x T frames at ``fps`` Hz, the bout's world) with the physics humanoids
+    -> PhysicsResult in the bout's world. The simulation runs in the floor frame ``world_to_floor`` (4, 4) (the
+    ground stage's; identity: the world's z = 0 is the floor), where the MuJoCo floor is the plane z = 0."""
     if fit.n_frames < 2:
         raise StageError(f"physics needs at least 2 frames, the fit has {fit.n_frames}", bout=bout)
     if fit.n_persons != len(model.persons):
         raise StageError(f"the fit has {fit.n_persons} persons, the model {len(model.persons)}", bout=bout)
     if not np.all(np.diff(fit.frames) == 1):
         raise StageError("the fit's frames are not consecutive; the physics stage needs a gap-free fit", bout=bout)
+    if not fit.present.any(axis=1).all():
+        raise StageError("a person of the fit is present in no frame", bout=bout)
     if fps <= 0:
         raise StageError(f"fps must be positive, got {fps}", bout=bout)
-    result = Tracker(model, fit, fps, settings).run()
-    result.plausibility = per_frame_plausibility(result, model, fit, settings.floor_z_m)
-    return result
+    w2f = np.eye(4) if world_to_floor is None else np.asarray(world_to_floor, dtype=np.float64)
+    pelvis = np.stack([p.rest_joints[0] for p in model.persons])
+    floor_fit = sequence_in_frame(fit, w2f, pelvis)
+    result = Tracker(model, floor_fit, fps, settings).run()
+    result.plausibility = per_frame_plausibility(result, model, floor_fit)
+    out = result_in_frame(result, invert(w2f))
+    out.world_to_floor = w2f
+    return out
 
 
 def _fixed(values: np.ndarray, width: int, dtype: pa.DataType) -> pa.FixedSizeListArray:
@@ -80,15 +82,19 @@ def _fixed(values: np.ndarray, width: int, dtype: pa.DataType) -> pa.FixedSizeLi
 
 
 def to_table(result: PhysicsResult) -> pa.Table:
-    """PhysicsResult -> the ``physics`` table (rows ordered by person, then frame); the before/after columns are
-    null when ``result.plausibility`` was not computed."""
+    """PhysicsResult -> the ``physics`` table (rows ordered by person, then frame; only the frames where a person is
+    present, ``result.present``); the before/after columns are null when ``result.plausibility`` was not
+    computed."""
     K, T = result.lost.shape
-    flat = lambda a: a.reshape(K * T, *a.shape[2:])  # noqa: E731
+    keep = (result.present if result.present is not None else np.ones((K, T), dtype=bool)).reshape(-1)
+    n = int(keep.sum())
+    flat = lambda a: a.reshape(K * T, *a.shape[2:])[keep]  # noqa: E731
     extra = result.plausibility or {}
     before_after = [pa.array(flat(extra[name]), PHYSICS_SCHEMA.field(name).type) if name in extra
-                    else pa.nulls(K * T, PHYSICS_SCHEMA.field(name).type) for name in BEFORE_AFTER]
+                    else pa.nulls(n, PHYSICS_SCHEMA.field(name).type) for name in BEFORE_AFTER]
     return pa.Table.from_arrays([
-        pa.array(np.tile(result.frames, K), pa.int32()), pa.array(np.repeat(result.person_ids, T), pa.int8()),
+        pa.array(np.tile(result.frames, K)[keep], pa.int32()),
+        pa.array(np.repeat(result.person_ids, T)[keep], pa.int8()),
         _fixed(flat(result.qpos), 70, pa.float64()), _fixed(flat(result.qvel), 69, pa.float64()),
         _fixed(flat(result.ctrl).astype(np.float32), 69, pa.float32()),
         _fixed(flat(result.joints), 72, pa.float64()),
