@@ -366,3 +366,198 @@ def test_fit_table_round_trip_and_metrics_against_itself(body):
     assert m["triangulated_mpjpe_mm"] == pytest.approx(np.sqrt(3) * 10, rel=1e-6)
     assert m["residual_to_triangulated_mm"] == pytest.approx(np.sqrt(3) * 10, rel=1e-6)
     assert set(fit_metrics(fit, None, None, body, tri)) == {"persons", "frames", "residual_to_triangulated_mm"}
+
+
+# ---- diagnostics ----
+
+def _two_person_inputs(rig, points):
+    """points (T, P, 17, 3) -> Keypoints2D of their exact (distorted) projections and the association naming them."""
+    t, p = points.shape[:2]
+    uv = rig.project(points)  # (C, T, P, 17, 2)
+    c_idx, t_idx, p_idx = (a.reshape(-1) for a in np.meshgrid(np.arange(len(rig)), np.arange(t), np.arange(p),
+                                                                indexing="ij"))
+    kp = Keypoints2D(t_idx, np.array(rig.names)[c_idx], p_idx, uv[c_idx, t_idx, p_idx],
+                     np.ones((len(t_idx), 17)), np.zeros((len(t_idx), 4)))
+    order = np.lexsort((kp.camera, p_idx, kp.frame))
+    assoc = Association(kp.frame[order], p_idx[order] + 3, kp.camera[order], order, p_idx[order],
+                        np.full(len(order), len(rig)), np.zeros(len(order)), np.zeros(len(order)))
+    return kp, assoc
+
+
+def test_fit_diagnostics_report_residuals_per_joint_camera_and_frame(body):
+    from ringcap.fit import fit_diagnostics
+
+    t, p = 5, 2
+    rig = ring_rig(3, 640, 480, 0, distortion=True)
+    go = np.tile(world_global_orient(np.array([0.0, np.pi]))[None], (t, 1, 1))
+    tr = np.stack([np.tile([0.5, 0.0, 0.0], (t, 1)), np.tile([-0.5, 0.3, 0.0], (t, 1))], axis=1)
+    c17 = np.stack([forward_numpy(body, np.zeros(10), go[:, i], np.zeros((t, 23, 3)), tr[:, i])[2] for i in range(p)],
+                   axis=1)
+    tri_points = c17.copy()
+    tri_points[:, 0, :, 0] += 0.010  # person 3: every joint 10 mm off along x
+    tri_points[:, 1, 9] += [0.0, 0.0, 0.030]  # person 4: left wrist 30 mm off
+    tri_points[3, 1] = np.nan  # person 4 not triangulated in frame 3
+    views = np.ones((t, p, 17, 3), bool)
+    views[:, 1, :, 2] = False  # person 4 triangulated from two of the three cameras
+    tri = Joints3D(np.arange(t), np.array([3, 4]), rig.names, tri_points, np.zeros((t, p, 17)), views,
+                   np.where(np.isfinite(tri_points[..., 0]), Source.TRIANGULATED, Source.MISSING).astype(np.int8))
+    fit = SMPLFit(np.arange(t), np.array([3, 4]), np.zeros((p, 10)), go, np.zeros((t, p, 23, 3)), tr,
+                  np.zeros((t, p, 24, 3)), c17)
+    kp, assoc = _two_person_inputs(rig, tri_points)  # the 2D keypoints are the triangulation's projections
+    d = fit_diagnostics(fit, tri, kp, assoc, rig, FitSettings())
+    a, b = d["per_person"]["3"], d["per_person"]["4"]
+    assert a["residual_to_triangulated_mm"] == pytest.approx(10.0, abs=0.01)
+    assert a["residual_per_joint_mm"]["nose"] == pytest.approx(10.0, abs=0.01)
+    assert b["residual_per_joint_mm"]["left_wrist"] == pytest.approx(30.0, abs=0.01)
+    assert b["residual_per_joint_mm"]["right_wrist"] == pytest.approx(0.0, abs=0.01)
+    assert b["residual_max_joint_mm"] == pytest.approx(30.0, abs=0.01)
+    assert b["residual_to_triangulated_mm"] == pytest.approx(30.0 / 17, abs=0.01)
+    assert b["views_per_joint"]["nose"] == 2 and a["mean_views"] == 3
+    # The triangulation reprojects exactly onto its keypoints; the fit by its 3D offset seen in each camera.
+    expected = np.linalg.norm(rig.project(c17[:, 0]) - rig.project(tri_points[:, 0]), axis=-1).mean(axis=(1, 2))
+    for c, name in enumerate(rig.names):
+        assert a["reprojection_triangulated_px"][name] == pytest.approx(0.0, abs=1e-3)
+        assert a["reprojection_fit_px"][name] == pytest.approx(expected[c], abs=1e-2)
+    assert b["reprojection_fit_px"][rig.names[2]] is None  # a view the triangulation did not use
+    assert a["frames"] == t and b["bone_length_std_mm"]["fit"] == pytest.approx(0.0, abs=1e-6)
+    over_time = d["residual_over_time_mm"]
+    assert over_time["frame"] == list(range(t)) and over_time["persons"]["4"][3] is None
+    assert over_time["persons"]["3"] == pytest.approx([10.0] * t, abs=0.05)
+
+
+def test_loss_terms_add_up_to_the_objective_and_split_by_person(body, priors):
+    from ringcap.fit.diagnostics import loss_shares
+    from ringcap.fit.optimise import TERMS, _person_terms, objective, objective_terms
+
+    truth, verts, smpl24, coco, joints, kp, assoc, rig = _exact_bout(body, 6)
+    fit_body = reduced_body(body, 64, torch.float64)
+    g = torch.Generator().manual_seed(0)
+    p, t = 2, 6
+    params = {"betas": torch.randn(p, 10, generator=g, dtype=torch.float64) * 0.3,
+              "global_orient": torch.randn(p, t, 3, generator=g, dtype=torch.float64) * 0.3,
+              "body_pose": torch.randn(p, t, 23, 3, generator=g, dtype=torch.float64) * 0.2,
+              "transl": torch.randn(p, t, 3, generator=g, dtype=torch.float64) * 0.1}
+    target = torch.as_tensor(np.stack([coco, coco + 0.05]))
+    data = {"target_3d": target, "confidence_3d": torch.rand(p, t, 17, generator=g, dtype=torch.float64),
+            "observed_2d": torch.as_tensor(rig.project(target.numpy(), distort=False)),
+            "confidence_2d": torch.rand(len(rig), p, t, 17, generator=g, dtype=torch.float64),
+            "projections": torch.as_tensor(rig.projection_matrices())}
+    settings = FitSettings()
+    vposer = priors.vposer.double()
+    pr = replace(priors, vposer=vposer)
+    stage = settings.stages[1]
+    terms = objective_terms(fit_body, pr, data, params, settings.weights, stage, settings, True)
+    assert set(terms) == set(TERMS)
+    total = objective(fit_body, pr, data, params, settings.weights, stage, settings, True)
+    assert float(total) == pytest.approx(sum(float(v) for v in terms.values()), rel=1e-12)
+    per_person = _person_terms(fit_body, pr, data, params, settings.weights, stage, settings, True)
+    # The GMM term is reported above the mixture's floor (its least possible value), once per person.
+    floor = -float(torch.logsumexp(pr.gmm.log_norm, 0)) * stage.prior_scale * settings.weights.gmm
+    expected = [float(terms[k]) - (p * floor if k == "gmm" else 0.0) for k in TERMS]
+    np.testing.assert_allclose(per_person.sum(0), expected, rtol=1e-9)
+    assert (per_person >= 0).all()
+    shares = loss_shares({"pose": {stage.name: per_person}})["pose"][stage.name]
+    assert sum(shares.values()) == pytest.approx(1.0, abs=1e-3)
+    # A stage without the 2D term reports none.
+    first = objective_terms(fit_body, pr, data, params, settings.weights, settings.stages[0], settings, True)
+    assert "data_2d" not in first
+
+
+def test_fit_bout_reports_loss_terms_per_stage_and_person(body, priors):
+    truth, verts, smpl24, coco, joints, kp, assoc, rig = _exact_bout(body, 8)
+    fit = fit_bout(joints, kp, assoc, rig, body, priors, FitSettings(shape_frames=4), 30.0, bout="exact")
+    assert set(fit.loss_terms) == {"shape", "pose"}
+    for stages in fit.loss_terms.values():
+        assert list(stages) == [s.name for s in FitSettings().stages]
+        assert all(v.shape == (1, 7) and (v >= 0).all() for v in stages.values())
+    # Exact evidence: freeing the body pose brings the 3D data term well below the root-only stage's.
+    assert fit.loss_terms["pose"]["all"][0, 0] < 0.5 * fit.loss_terms["pose"]["orient_transl"][0, 0]
+
+
+# ---- preconditioning ----
+
+def test_parameter_scales_follow_the_lever_arms(body):
+    from ringcap.fit.model import MIN_LEVER_M, parameter_scales
+    from ringcap.joints import SMPL24
+
+    s = parameter_scales(body)
+    pose = dict(zip(SMPL24[1:], s.body_pose))
+    assert s.transl == 1.0 and (s.body_pose > 0).all() and (s.betas > 0).all()
+    # The hip carries knee and ankle (long levers), the knee only the ankle, the elbow only the wrist: a joint
+    # nearer the end of a chain turns in smaller units (a larger scale).
+    assert pose["left_hip"] < pose["left_knee"] and pose["left_shoulder"] < pose["left_elbow"]
+    assert pose["spine1"] < pose["neck"] < pose["head"]
+    # The ankle carries its keypoint at the joint, wrists and feet none: the keypoints do not see their
+    # rotation, which keeps unit scale; every scaled joint has a lever of at least MIN_LEVER_M.
+    assert pose["left_ankle"] == pose["left_wrist"] == pose["right_foot"] == 1.0
+    assert (s.body_pose[s.body_pose != 1.0] <= np.sqrt(17 / (2 / 3 * MIN_LEVER_M ** 2))).all()
+    assert pose["left_knee"] == pytest.approx(pose["right_knee"], rel=1e-3)
+    # The first shape component (stature) moves the keypoints most; none gets a larger unit than it.
+    assert np.all(s.betas <= s.betas[0] + 1e-12) and s.betas[0] > 1
+
+
+def test_preconditioning_converges_further_in_the_same_iterations(body, priors):
+    truth, verts, smpl24, coco, joints, kp, assoc, rig = _exact_bout(body, 8)
+    short = tuple(FitStage(s.name, s.free, max(s.iterations // 3, 3), s.prior_scale, s.smooth_scale,
+                           s.data_2d_scale) for s in FitSettings().stages)
+    errors = {}
+    for precondition in (False, True):
+        settings = FitSettings(weights=LossWeights(smooth=0.0, gmm=1e-4, vposer=1e-4, reg_pose=1e-5,
+                                                   reg_shape=1e-4), shape_frames=8, stages=short,
+                               precondition=precondition)
+        fit = fit_bout(joints, kp, assoc, rig, body, priors, settings, 30.0, bout="exact")
+        errors[precondition] = np.linalg.norm(fit.joints_coco17[:, 0] - coco, axis=-1).mean()
+    assert errors[True] < 0.7 * errors[False], errors
+
+
+# ---- the 2D term in reference px, the 3D confidence by views ----
+
+def test_scaled_2d_term_is_zero_at_the_truth_and_passes_gradcheck():
+    rig = ring_rig(2, 640, 480, 0, distortion=False)
+    P = torch.as_tensor(rig.projection_matrices())
+    joints = torch.as_tensor(RNG.normal([0, 0, 1.2], 0.3, size=(1, 2, 3, 3)), dtype=torch.float64)
+    obs = project(joints, P).detach()
+    c2 = torch.rand(2, 1, 2, 3, dtype=torch.float64)
+    scale = torch.rand(2, 1, 2, dtype=torch.float64) + 0.2
+    assert loss_2d(joints, P, obs, c2, 20.0, scale) == 0
+    for moved in _perturbations(joints):
+        assert loss_2d(moved, P, obs, c2, 20.0, scale) > 0
+    # Scaling the residual by s is the unscaled term of s-times-larger pixels: with s = 2 in the quadratic
+    # zone it weighs 4 times as much.
+    near = joints + 1e-4
+    ratio = loss_2d(near, P, obs, c2, 1e6, torch.full_like(scale, 2.0)) / loss_2d(near, P, obs, c2, 1e6)
+    assert float(ratio) == pytest.approx(4.0, rel=1e-6)
+    noisy = obs + torch.as_tensor(RNG.normal(0, 15, size=obs.shape))
+    x = joints.clone().requires_grad_(True)
+    assert torch.autograd.gradcheck(lambda j: loss_2d(j, P, noisy, c2, 20.0, scale), (x,))
+
+
+def test_pixel_scale_takes_each_view_to_reference_pixels_per_metre():
+    from ringcap.fit.stage import _pixel_scale
+
+    rig = ring_rig(3, 640, 480, 0, distortion=False)
+    points = RNG.normal([0, 0, 1.0], 0.2, size=(4, 2, 17, 3))
+    scale = _pixel_scale(points, rig, 85.0)
+    assert scale.shape == (3, 4, 2)
+    for c, cam in enumerate(rig):
+        z = np.median(cam.world_to_camera(points)[..., 2], axis=-1)
+        np.testing.assert_allclose(scale[c], 85.0 * z / (0.5 * (cam.K[0, 0] + cam.K[1, 1])), rtol=1e-9)
+    # A person absent from a frame takes his depth over the bout; no reference leaves the pixels alone.
+    points[1, 0] = np.nan
+    assert np.isfinite(_pixel_scale(points, rig, 85.0)).all()
+    assert (_pixel_scale(points, rig, None) == 1).all()
+
+
+def test_two_view_joints_get_less_3d_confidence(body):
+    from ringcap.fit.stage import _observations
+
+    truth, verts, smpl24, coco, joints, kp, assoc, rig = _exact_bout(body, 4, n_cameras=3)
+    views = joints.views_used.copy()
+    views[:, 0, :5, 2] = False  # the face seen by two of three cameras
+    two_view = Joints3D(joints.frame, joints.person_id, joints.cameras, joints.points, joints.reproj_error_px,
+                        views, joints.source)
+    data = _observations(two_view, kp, assoc, rig, FitSettings(views_full_confidence=3), "exact")
+    np.testing.assert_allclose(data.confidence_3d[0, :, :5], 0.5)
+    np.testing.assert_allclose(data.confidence_3d[0, :, 5:], 1.0)
+    alike = _observations(two_view, kp, assoc, rig, FitSettings(views_full_confidence=2), "exact")
+    np.testing.assert_allclose(alike.confidence_3d, 1.0)

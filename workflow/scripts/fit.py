@@ -5,7 +5,7 @@ from pathlib import Path
 
 from ringcap.associate import read_association
 from ringcap.body import load_body_model
-from ringcap.fit import FitSettings, SMPLFit, fit_bout, fit_metrics, load_priors
+from ringcap.fit import FitSettings, SMPLFit, fit_bout, fit_diagnostics, fit_metrics, load_priors
 from ringcap.fit.inputs import read_joints3d
 from ringcap.io import ground_truth as gt
 from ringcap.io.atomic import write_text
@@ -22,9 +22,9 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
     rig = read_calibration(snakemake.input.calibration, "opencv_json").subset(snakemake.params.cameras)
     body = load_body_model(settings.body_model_path, settings.gender)
     joints = read_joints3d(snakemake.input.joints3d)
-    fit = fit_bout(joints, read_camera_set(snakemake.input.keypoints), read_association(snakemake.input.association),
-                   rig, body, load_priors(settings.gmm_path, settings.vposer_path), settings, manifest["fps"],
-                   bout=wc.bout)
+    keypoints, association = read_camera_set(snakemake.input.keypoints), read_association(snakemake.input.association)
+    fit = fit_bout(joints, keypoints, association, rig, body, load_priors(settings.gmm_path, settings.vposer_path),
+                   settings, manifest["fps"], bout=wc.bout)
     write_table(fit.to_table(), snakemake.output.fit, kind="smpl_fit",
                 extra={**SMPLFit.table_metadata(body.name), "bout": wc.bout, "camset": wc.camset,
                        "cameras": list(rig.names), "fps": manifest["fps"],
@@ -32,5 +32,6 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
     truth = Path(snakemake.params.ground_truth) if snakemake.params.ground_truth else None
     tables = ((gt.read_ground_truth(truth / "smpl.parquet", gt.KIND_SMPL),
                gt.read_ground_truth(truth / "joints3d.parquet", gt.KIND_JOINTS3D)) if truth else (None, None))
-    write_text(snakemake.output.metrics, json.dumps(fit_metrics(fit, *tables, body, joints, fps_hz=manifest["fps"]),
-                                                    indent=1))
+    metrics = {**fit_metrics(fit, *tables, body, joints, fps_hz=manifest["fps"]),
+               **fit_diagnostics(fit, joints, keypoints, association, rig, settings, bout=wc.bout)}
+    write_text(snakemake.output.metrics, json.dumps(metrics, indent=1))

@@ -29,13 +29,17 @@ def project(points: torch.Tensor, projections: torch.Tensor) -> torch.Tensor:
 
 
 def loss_2d(joints: torch.Tensor, projections: torch.Tensor, observed_px: torch.Tensor, confidence: torch.Tensor,
-            sigma_px: float) -> torch.Tensor:
-    """L2D = sum_views sum_joints c rho(J_proj - J_2D).
+            sigma_px: float, pixel_scale: torch.Tensor | None = None) -> torch.Tensor:
+    """L2D = sum_views sum_joints c rho(s (J_proj - J_2D)).
 
     joints (P, T, J, 3) m; projections (C, 3, 4); observed_px (C, P, T, J, 2) undistorted px (NaN where absent);
-    confidence (C, P, T, J) (0 where absent) -> scalar px^2 (sum over persons of the mean over frames).
+    confidence (C, P, T, J) (0 where absent); pixel_scale s (C, P, T) (None: 1), the factor taking a view's px
+    to the reference px in which sigma_px and the weight are given -> scalar px^2 (sum over persons of the mean
+    over frames).
     """
     residual = project(joints, projections) - torch.nan_to_num(observed_px)
+    if pixel_scale is not None:
+        residual = residual * pixel_scale[..., None, None]
     rho = geman_mcclure((residual * residual).sum(-1), sigma_px)
     return (confidence * rho).sum() / joints.shape[1]
 

@@ -22,6 +22,7 @@ from ringcap.body import BodyModel, BodyModelData, forward_numpy, make_body_mode
 # COCO17 indices of the torso keypoints that fix the root orientation.
 L_SHOULDER, R_SHOULDER, L_HIP, R_HIP = 5, 6, 11, 12
 TORSO = (L_SHOULDER, R_SHOULDER, L_HIP, R_HIP)
+MIN_LEVER_M = 0.15  # a rotation whose keypoints lie nearer than this (a hand's length) is left unscaled, m
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,6 +34,54 @@ class FitBody:
     model: BodyModel
     n_smooth: int
     vertex_scale: float
+    scales: "ParameterScales | None" = None
+
+
+@dataclass(frozen=True, eq=False)
+class ParameterScales:
+    """Units in which the optimiser sees each parameter: global_orient rad / ``orient``, body_pose (23,) rad /
+    ``body_pose`` per joint, transl m / ``transl``, betas (S,) / ``betas`` (see :func:`parameter_scales`)."""
+
+    orient: float
+    body_pose: np.ndarray
+    transl: float
+    betas: np.ndarray
+
+
+def parameter_scales(data: BodyModelData) -> ParameterScales:
+    """Diagonal preconditioner of the fit: each parameter in units that move the keypoints about equally.
+
+    A rotation of joint j by a small angle moves each keypoint k carried by j's subtree by about
+    |x_k - x_j| per rad (2/3 of it on average over axes); a translation moves all 17 keypoints by 1 per m. The
+    Gauss-Newton curvature of the 3D term is then sum_k |x_k - x_j|^2 * 2/3 for the rotation and 17 for the
+    translation, and the parameter is scaled by curvature^(-1/2), so that LBFGS, whose first steps treat all
+    variables alike, sees a well-conditioned problem (on the rest pose of the mean shape). Joints whose
+    keypoints all lie nearer than ``MIN_LEVER_M`` (ankles, wrists, feet, hands: the keypoints barely see their
+    rotation, the priors decide it) keep unit scale, so that they move no more freely than before and do not
+    drift where nothing observes them. A shape coefficient is scaled likewise by how far it moves the
+    keypoints, at most as much as the first (stature). Returns scales relative to the translation's (transl 1).
+    """
+    _, joints, coco = forward_numpy(data, np.zeros((1, 1)), np.zeros((1, 3)), np.zeros((1, 23, 3)), np.zeros((1, 3)))
+    joints, coco = joints[0], coco[0]
+    # The joint each keypoint rides on: the largest skinning mass of its regressor row.
+    carrier = (data.coco_regressor @ data.weights).argmax(axis=1)  # (17,)
+    parents = data.parents
+    curvature = np.zeros(len(parents))
+    for j in range(len(parents)):
+        for k, c in enumerate(carrier):
+            a = int(c)
+            while a >= 0 and a != j:
+                a = int(parents[a])
+            if a == j:
+                curvature[j] += (2.0 / 3.0) * float(np.sum((coco[k] - joints[j]) ** 2))
+    observed = curvature >= (2.0 / 3.0) * MIN_LEVER_M ** 2
+    transl_curvature = float(len(carrier))
+    scale = np.where(observed, np.sqrt(transl_curvature / np.maximum(curvature, 1e-12)), 1.0)
+    # A shape coefficient moves keypoint k by coco_regressor_k @ shapedirs[..., b] per unit.
+    shape_motion = np.einsum("kv,vcs->kcs", data.coco_regressor, data.shapedirs)
+    shape_scale = np.sqrt(transl_curvature / np.maximum((shape_motion ** 2).sum(axis=(0, 1)), 1e-12))
+    # Components that barely move the keypoints are left to the shape prior: no larger unit than stature's.
+    return ParameterScales(float(scale[0]), scale[1:], 1.0, np.minimum(shape_scale, shape_scale[0]))
 
 
 def reduced_body(data: BodyModelData, smooth_vertices: int, dtype: torch.dtype = torch.float32) -> FitBody:
@@ -68,7 +117,7 @@ def reduced_body(data: BodyModelData, smooth_vertices: int, dtype: torch.dtype =
         name=f"{data.name} (fit subset)",
         gender=data.gender,
     )
-    return FitBody(data, BodyModel(reduced, dtype=dtype), n_s, v / n_s)
+    return FitBody(data, BodyModel(reduced, dtype=dtype), n_s, v / n_s, parameter_scales(data))
 
 
 def _torso_frame(coco17: np.ndarray) -> np.ndarray:

@@ -48,6 +48,10 @@ class GaussianMixturePrior(nn.Module):
     values of the pose are scored.
     """
 
+    means: torch.Tensor  # (K, D) buffers, declared for type checkers
+    inv_chol: torch.Tensor  # (K, D, D)
+    log_norm: torch.Tensor  # (K,)
+
     def __init__(self, means: np.ndarray, covars: np.ndarray, weights: np.ndarray, name: str = "gmm") -> None:
         super().__init__()
         means, covars, weights = (np.asarray(a, dtype=np.float64) for a in (means, covars, weights))

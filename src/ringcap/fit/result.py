@@ -1,31 +1,21 @@
 """The fit's result, :class:`SMPLFit`, and its Parquet table.
 
-Arrow schema of :meth:`SMPLFit.to_table` (``kind = "smpl_fit"``), one row per frame and person the fit covers
-(persons absent from a frame have no row):
-
-===============  =============================  ===============================================================
-column           Arrow type                     meaning
-===============  =============================  ===============================================================
-frame            int32                          frame index in the bout's synchronized timeline
-person_id        int32                          global person id (from the association)
-betas            fixed_size_list<float32>[S]    shape coefficients, shared by all frames of the person
-global_orient    fixed_size_list<float32>[3]    root axis-angle, rad (canonical body frame -> Z-up world)
-body_pose        fixed_size_list<float32>[69]   23 joints x axis-angle relative to the parent, rad (SMPL order)
-transl           fixed_size_list<float64>[3]    SMPL translation, m (posed pelvis = rest pelvis + transl)
-joints_smpl24_m  fixed_size_list<float32>[72]   24 SMPL joints x (x, y, z), world, m
-joints_coco17_m  fixed_size_list<float32>[51]   17 COCO keypoints x (x, y, z) from the body model, world, m
-===============  =============================  ===============================================================
+Arrow table of :meth:`SMPLFit.to_table` (``kind = "smpl_fit"``), one row per frame and person the fit covers
+(persons absent from a frame have no row). Columns, units and metadata keys: the contract
+(:func:`ringcap.io.tables.smpl_fit_schema`, documented in docs/formats.md, generated from it).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import os
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pyarrow as pa
 
 from ringcap.errors import StageError
+from ringcap.io import tables
 from ringcap.io.ground_truth import fixed_list_to_numpy
 from ringcap.joints import COCO17, SMPL24
 
@@ -42,6 +32,8 @@ class SMPLFit:
 
     frame (T,) int64; person_id (P,) int64; betas (P, S); global_orient (T, P, 3) rad; body_pose (T, P, 23, 3) rad;
     transl (T, P, 3) m; joints_smpl24 (T, P, 24, 3) m; joints_coco17 (T, P, 17, 3) m (world, Z up).
+    loss_terms (from :func:`ringcap.fit.fit_bout`, not in the table): pass (``shape``/``pose``) -> stage name ->
+    (P, len(ringcap.fit.optimise.TERMS)) each person's weighted loss terms at the end of that stage.
     """
 
     frame: np.ndarray
@@ -52,6 +44,7 @@ class SMPLFit:
     transl: np.ndarray
     joints_smpl24: np.ndarray
     joints_coco17: np.ndarray
+    loss_terms: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
 
     @property
     def present(self) -> np.ndarray:
@@ -59,10 +52,10 @@ class SMPLFit:
         return np.isfinite(self.transl).all(axis=-1)
 
     def to_table(self) -> pa.Table:
-        """One row per (frame, person) present; schema in the module docstring."""
+        """One row per (frame, person) present; schema :func:`ringcap.io.tables.smpl_fit_schema`."""
         ti, pi = np.nonzero(self.present)
         s = self.betas.shape[1]
-        return pa.table({
+        columns = {
             "frame": pa.array(self.frame[ti].astype(np.int32)),
             "person_id": pa.array(self.person_id[pi].astype(np.int32)),
             "betas": _fixed(self.betas[pi].astype(np.float32), s, pa.float32()),
@@ -71,7 +64,9 @@ class SMPLFit:
             "transl": _fixed(self.transl[ti, pi].astype(np.float64), 3, pa.float64()),
             "joints_smpl24_m": _fixed(self.joints_smpl24[ti, pi].astype(np.float32), 72, pa.float32()),
             "joints_coco17_m": _fixed(self.joints_coco17[ti, pi].astype(np.float32), 51, pa.float32()),
-        })
+        }
+        schema = tables.smpl_fit_schema(s)
+        return pa.Table.from_arrays([columns[name] for name in schema.names], schema=schema)
 
     @staticmethod
     def table_metadata(body_model: str) -> dict[str, Any]:
@@ -83,8 +78,7 @@ class SMPLFit:
     @classmethod
     def from_table(cls, table: pa.Table) -> "SMPLFit":
         """Inverse of :meth:`to_table` (float32 columns come back as float64); frames dense from first to last."""
-        missing = [c for c in ("frame", "person_id", "betas", "global_orient", "body_pose", "transl",
-                               "joints_smpl24_m", "joints_coco17_m") if c not in table.column_names]
+        missing = [c for c in tables.SMPL_FIT_SCHEMA.names if c not in table.column_names]
         if missing:
             raise StageError(f"smpl_fit table lacks columns {missing}")
         if table.num_rows == 0:
@@ -105,3 +99,13 @@ class SMPLFit:
         betas[pi] = fixed_list_to_numpy(table["betas"], (n_betas,))
         return cls(frames, persons, betas, grid("global_orient", (3,)), grid("body_pose", (23, 3)),
                    grid("transl", (3,)), grid("joints_smpl24_m", (24, 3)), grid("joints_coco17_m", (17, 3)))
+
+
+def read_smpl_fit(path: str | os.PathLike[str]) -> SMPLFit:
+    """A ``smpl_fit`` Parquet file -> :class:`SMPLFit` (:func:`ringcap.io.tables.read` checks kind and columns);
+    :class:`StageError` naming the file otherwise."""
+    table, _ = tables.read(path, KIND)
+    try:
+        return SMPLFit.from_table(table)
+    except StageError as exc:
+        raise StageError(f"{os.fspath(path)!r}: {exc}") from exc

@@ -90,9 +90,16 @@ class FitSettings:
     num_betas: shape coefficients fitted (the first of the model's).
     weights: w1..w6 (:class:`LossWeights`).
     stages: the LBFGS schedule, run in order, each a :class:`FitStage` (as mappings in the config).
-    gm_sigma_px: Geman-McClure scale sigma of the 2D term, px.
+    gm_sigma_px: Geman-McClure scale sigma of the 2D term, px (reference px, see reference_px_per_m).
+    reference_px_per_m: the 2D term's weight and sigma are per px of a view that images 1 m at the person as
+        this many px (the synthetic 640x480 ring rig's scale); each view's residuals are rescaled from its own
+        f / depth, so that the 2D-3D balance does not depend on image resolution or distance. None: raw px.
     min_confidence_2d: 2D keypoints below this confidence are ignored.
     confidence_triangulated / confidence_spline / confidence_ekf: c_i of a 3D joint by its triangulation source.
+    views_full_confidence: a joint triangulated from n views gets confidence_triangulated * min(1, (n - 1) /
+        (views_full_confidence - 1)): a two-view point has no redundancy (its 2D term holds all its evidence) and
+        a weak depth, so its 2D evidence decides more; 1 or 2 = all views alike (the default: on the Pose2Sim bout
+        3 moved the four-view man 1.5 mm further from his triangulation and did not help the two-view bystander).
     chunk_frames / overlap_frames: long bouts are fitted in windows of this many frames, consecutive windows
         sharing ``overlap_frames`` (cross-faded), frames.
     shape_frames: frames (spread over the bout) on which beta is fitted first; beta is then held for the windows.
@@ -101,6 +108,8 @@ class FitSettings:
     smooth_reference_fps: the frame rate at which ``weights.smooth`` applies as given, Hz; at f Hz it is scaled
         by (f / smooth_reference_fps)^2 so that the same velocity costs the same (differences are per frame).
     lbfgs_history: LBFGS memory (history_size).
+    precondition: optimise each parameter in units that move the keypoints about equally
+        (:func:`ringcap.fit.model.parameter_scales`); LBFGS then converges in far fewer iterations.
     double_precision: optimise in float64 (else float32).
     """
 
@@ -112,8 +121,10 @@ class FitSettings:
     weights: LossWeights = field(default_factory=LossWeights)
     stages: tuple[FitStage, ...] = DEFAULT_STAGES
     gm_sigma_px: float = 20.0
+    reference_px_per_m: float | None = 85.0
     min_confidence_2d: float = 0.2
     confidence_triangulated: float = 1.0
+    views_full_confidence: int = 1
     confidence_spline: float = 0.5
     confidence_ekf: float = 0.3
     chunk_frames: int = 300
@@ -123,6 +134,7 @@ class FitSettings:
     smooth_vertices: int = 128
     smooth_reference_fps: float = 30.0
     lbfgs_history: int = 20
+    precondition: bool = True
     double_precision: bool = False
 
     def __post_init__(self) -> None:
@@ -132,6 +144,8 @@ class FitSettings:
         object.__setattr__(self, "stages", stages)
         if self.num_betas < 0:
             raise ConfigError(f"fit.num_betas must be >= 0, got {self.num_betas}")
+        if self.reference_px_per_m is not None and not self.reference_px_per_m > 0:
+            raise ConfigError(f"fit.reference_px_per_m must be > 0 or null, got {self.reference_px_per_m}")
         if not self.gm_sigma_px > 0:
             raise ConfigError(f"fit.gm_sigma_px must be > 0, got {self.gm_sigma_px}")
         for name in ("min_confidence_2d", "confidence_triangulated", "confidence_spline", "confidence_ekf"):
@@ -140,6 +154,8 @@ class FitSettings:
         if self.chunk_frames < 2 or not 0 <= self.overlap_frames < self.chunk_frames:
             raise ConfigError(f"fit.chunk_frames must be >= 2 and 0 <= overlap_frames < chunk_frames, got "
                               f"{self.chunk_frames}, {self.overlap_frames}")
+        if self.views_full_confidence < 1:
+            raise ConfigError(f"fit.views_full_confidence must be >= 1, got {self.views_full_confidence}")
         if self.shape_frames < 1 or self.smooth_vertices < 0 or self.lbfgs_history < 1:
             raise ConfigError("fit.shape_frames and fit.lbfgs_history must be >= 1, fit.smooth_vertices >= 0")
         if not self.smooth_reference_fps > 0:

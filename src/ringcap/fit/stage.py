@@ -9,6 +9,8 @@ with beta held, cross-faded over the overlap -> joints from the body model. Memo
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import torch
 
@@ -35,6 +37,10 @@ def _observations(joints3d: Joints3D, keypoints: Keypoints2D, association: Assoc
     source = joints3d.source
     conf3 = np.select([source == Source.TRIANGULATED, source == Source.SPLINE, source == Source.EKF],
                       [settings.confidence_triangulated, settings.confidence_spline, settings.confidence_ekf], 0.0)
+    # A joint triangulated from few views has no redundancy (its 2D term already holds all its evidence) and a
+    # weak depth: its 3D confidence grows with the views up to views_full_confidence.
+    redundancy = np.clip((joints3d.n_views - 1) / max(settings.views_full_confidence - 1, 1), 0.0, 1.0)
+    conf3 = np.where(source == Source.TRIANGULATED, conf3 * redundancy, conf3)
     conf3 = np.where(np.isfinite(joints3d.points).all(axis=-1), conf3, 0.0)
     xy = np.full((len(rig), n_t, n_p, N_JOINTS, 2), np.nan)
     conf2 = np.zeros((len(rig), n_t, n_p, N_JOINTS))
@@ -56,20 +62,44 @@ def _observations(joints3d: Joints3D, keypoints: Keypoints2D, association: Assoc
         conf2[ci[ok], ti[ok], pi[ok]] = np.nan_to_num(keypoints.confidence[rows])
     und = rig.undistort_points(xy)  # once, (C, T, P, 17, 2) ideal-pinhole px
     conf2 = np.where((conf2 >= settings.min_confidence_2d) & np.isfinite(und).all(axis=-1), conf2, 0.0)
+    scale = _pixel_scale(joints3d.points, rig, settings.reference_px_per_m)
     return WindowData(np.moveaxis(joints3d.points, 0, 1), np.moveaxis(conf3, 0, 1), np.moveaxis(und, 1, 2),
-                      np.moveaxis(conf2, 1, 2), rig.projection_matrices())
+                      np.moveaxis(conf2, 1, 2), rig.projection_matrices(), np.moveaxis(scale, 1, 2))
+
+
+def _pixel_scale(points: np.ndarray, rig: Rig, reference_px_per_m: float | None) -> np.ndarray:
+    """(T, P, 17, 3) triangulated m -> (C, T, P) reference px per px of each view at each person.
+
+    A view images 1 m at a person depth Z away as f / Z px; its residuals are multiplied by
+    reference / (f / Z) so that the 2D term weighs a view by the metric error it sees, whatever its resolution
+    (Z: the median depth of the person's joints in that frame, else over the bout; 1 where unknown or None).
+    """
+    n_t, n_p = points.shape[:2]
+    if reference_px_per_m is None:
+        return np.ones((len(rig), n_t, n_p))
+    out = np.ones((len(rig), n_t, n_p))
+    for c, cam in enumerate(rig):
+        depth = cam.world_to_camera(points)[..., 2]  # (T, P, 17)
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN person-frames
+            z = np.nanmedian(depth, axis=-1)  # (T, P)
+            z = np.where(np.isfinite(z), z, np.nanmedian(depth.reshape(-1, n_p).T, axis=-1)[None])
+        focal = 0.5 * (cam.K[0, 0] + cam.K[1, 1])
+        out[c] = np.where(np.isfinite(z) & (z > 0), reference_px_per_m * z / focal, 1.0)
+    return out
 
 
 def _take(data: WindowData, frames: np.ndarray) -> WindowData:
     """Per-person frame selection: frames (P, K) indices -> a (P, K) window."""
     p = np.arange(data.target_3d.shape[0])[:, None]
     return WindowData(data.target_3d[p, frames], data.confidence_3d[p, frames], data.observed_2d[:, p, frames],
-                      data.confidence_2d[:, p, frames], data.projections)
+                      data.confidence_2d[:, p, frames], data.projections, data.pixel_scale[:, p, frames])
 
 
 def _slice(data: WindowData, start: int, stop: int) -> WindowData:
     return WindowData(data.target_3d[:, start:stop], data.confidence_3d[:, start:stop],
-                      data.observed_2d[:, :, start:stop], data.confidence_2d[:, :, start:stop], data.projections)
+                      data.observed_2d[:, :, start:stop], data.confidence_2d[:, :, start:stop], data.projections,
+                      data.pixel_scale[:, :, start:stop])
 
 
 def _initial(body: BodyModelData, betas: np.ndarray, target: np.ndarray) -> WindowParams:
@@ -160,21 +190,25 @@ def fit_bout(joints3d: Joints3D, keypoints: Keypoints2D, association: Associatio
     picks = _shape_frames(data.confidence_3d, triangulated, settings.shape_frames)
     shape_data = _take(data, picks)
     shape_init = _initial(body, np.zeros((n_p, n_betas)), shape_data.target_3d)
-    betas = fit_window(fit_body, priors, shape_data, shape_init, settings_at_rate, smooth=False).betas
+    shape_fit = fit_window(fit_body, priors, shape_data, shape_init, settings_at_rate, smooth=False)
+    betas = shape_fit.betas
 
     # Pose pass: overlapping windows with beta held.
     full = _initial(body, betas, data.target_3d)
     previous_stop = 0
+    pose_terms: dict[str, np.ndarray] = {}
     for start, stop in windows(n_t, settings.chunk_frames, settings.overlap_frames):
         init = WindowParams(betas, full.global_orient[:, start:stop].copy(), full.body_pose[:, start:stop].copy(),
                             full.transl[:, start:stop].copy())
         part = fit_window(fit_body, priors, _slice(data, start, stop), init, settings_at_rate, fit_betas=False)
         _blend_into(full, part, start, max(previous_stop - start, 0))
         previous_stop = stop
+        for name, terms in part.stage_terms.items():  # per-frame means -> frame-weighted sums over windows
+            pose_terms[name] = pose_terms.get(name, 0.0) + terms * (stop - start) / n_t
 
     smpl24, coco17 = _forward_joints(fit_body, full, settings.chunk_frames)
     present = np.moveaxis((joints3d.source != Source.MISSING).any(-1), 0, 1)  # (P, T)
     t_first = lambda a: np.where(present.reshape(present.shape + (1,) * (a.ndim - 2)), a, np.nan).swapaxes(0, 1)  # noqa: E731
     return SMPLFit(joints3d.frame.astype(np.int64), joints3d.person_id.astype(np.int64), betas,
                    t_first(full.global_orient), t_first(full.body_pose), t_first(full.transl), t_first(smpl24),
-                   t_first(coco17))
+                   t_first(coco17), loss_terms={"shape": shape_fit.stage_terms, "pose": pose_terms})
