@@ -153,7 +153,7 @@ class Camera:
                 dist=data.get("dist", np.zeros(5)),
                 R=data["R"],
                 t=data["t"],
-                image_size=tuple(data["image_size"]),  # type: ignore[arg-type]
+                image_size=(int(data["image_size"][0]), int(data["image_size"][1])),
             )
         except KeyError as exc:
             raise CalibrationError(f"camera entry lacks key {exc.args[0]!r}") from exc

@@ -125,7 +125,7 @@ def _render_videos(tmp: Path, rig: Rig, motion: BoutMotion, looks: tuple, coco17
     try:
         for cam in rig:
             path = tmp / "videos" / f"{cam.name}.mp4"
-            writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), float(settings.fps), cam.image_size)
+            writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), float(settings.fps), cam.image_size)
             if not writer.isOpened():
                 raise VideoError(f"synth bout {settings.bout_id!r}: cannot open an mp4v writer for {path}")
             writers.append(writer)

@@ -59,7 +59,8 @@ def _segments(rng: np.random.Generator, seconds: float, n_boxers: int) -> list[S
     while t < seconds - 1e-6:
         roll = rng.uniform()
         remaining = seconds - t
-        if n_boxers == 2 and roll < 0.15 and remaining >= 3.5 and t > 2.0 and not any(s.kind == "clinch" for s in segs[-2:]):
+        recent_clinch = any(s.kind == "clinch" for s in segs[-2:])
+        if n_boxers == 2 and roll < 0.15 and remaining >= 3.5 and t > 2.0 and not recent_clinch:
             length = rng.uniform(2.6, 3.4)
             segs.append(Segment("clinch", t, t + length))
         elif roll < 0.65 and remaining >= 1.6:

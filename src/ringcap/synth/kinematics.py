@@ -88,7 +88,8 @@ def global_to_local(global_rot: np.ndarray) -> np.ndarray:
 
 
 def forward_kinematics(rest: np.ndarray, local_rot: np.ndarray, transl: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rest joints (24, 3) m, local rotations (T, 24, 3, 3), transl (T, 3) m -> (joints (T, 24, 3) m, global (T, 24, 3, 3)).
+    """Rest joints (24, 3) m, local rotations (T, 24, 3, 3), transl (T, 3) m
+    -> (joints (T, 24, 3) m, global rotations (T, 24, 3, 3)).
 
     SMPL's convention: the root rotates about its own rest position, then ``transl`` is added.
     """

@@ -7,7 +7,7 @@ two-bone IK onto guard, punch and clinch targets. Fists are pulled back where th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -146,6 +146,8 @@ class _Solve:
     ch: _Channels
     mirror: float
     arm_length_m: tuple[float, float]
+    targets: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 3)))  # (T, 2, 3) m hand targets, set later
+    poles: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 3)))  # (T, 2, 3) elbow pole directions
 
     def fk(self) -> tuple[np.ndarray, np.ndarray]:
         local = kin.global_to_local(self.glob)
@@ -197,8 +199,8 @@ def _body_and_legs(shape: BoxerShape, facing: np.ndarray, feet: FeetTrack, ch: _
     for side, (h, k, a) in enumerate(legs):
         foot_fwd = np.stack([np.cos(feet.yaw[:, side]), np.sin(feet.yaw[:, side]), np.zeros(T)], axis=-1)
         pole = foot_fwd + 0.5 * fwd
-        mid, end = kin.two_bone_ik(joints[:, h], feet.ankle_m[:, side], pole, np.linalg.norm(rest[k] - rest[h]),
-                                   np.linalg.norm(rest[a] - rest[k]))
+        mid, end = kin.two_bone_ik(joints[:, h], feet.ankle_m[:, side], pole, float(np.linalg.norm(rest[k] - rest[h])),
+                                   float(np.linalg.norm(rest[a] - rest[k])))
         upper, lower = kin.limb_rotations(rest, (h, k, a), mid, end, joints[:, h], -CANON_FWD)
         glob[:, h], glob[:, k] = upper, lower
         g_ankle = kin.upright_orient(feet.yaw[:, side])
@@ -300,8 +302,8 @@ def _solve_arms(me: _Solve, targets: np.ndarray, poles: np.ndarray) -> None:
     arms = ((J["left_shoulder"], J["left_elbow"], J["left_hand"]), (J["right_shoulder"], J["right_elbow"],
                                                                       J["right_hand"]))
     for hand, (s, e, h) in enumerate(arms):
-        mid, end = kin.two_bone_ik(joints[:, s], targets[:, hand], poles[:, hand], np.linalg.norm(rest[e] - rest[s]),
-                                   np.linalg.norm(rest[h] - rest[e]))
+        mid, end = kin.two_bone_ik(joints[:, s], targets[:, hand], poles[:, hand],
+                                   float(np.linalg.norm(rest[e] - rest[s])), float(np.linalg.norm(rest[h] - rest[e])))
         upper, lower = kin.limb_rotations(rest, (s, e, h), mid, end, joints[:, s], CANON_FWD)
         me.glob[:, s], me.glob[:, e] = upper, lower
         me.glob[:, e + 2], me.glob[:, e + 4] = lower, lower  # wrist and hand follow the forearm
@@ -349,7 +351,7 @@ def generate_motion(shapes: tuple[BoxerShape, ...], seconds: float, fps: float, 
         other = base[1 - p] if n == 2 else None
         targets, poles = _arm_targets(s, base[p], other, [a for a in script.actions if a.person == p], t)
         _solve_arms(s, targets, poles)
-        s.targets, s.poles = targets, poles  # type: ignore[attr-defined]
+        s.targets, s.poles = targets, poles
     if n == 2:
         _separate_hands(solves, clinch)
     boxers = tuple(_finish(s, [a for a in script.actions if a.person == p], t) for p, s in enumerate(solves))

@@ -39,8 +39,10 @@ def _padding(rig: Rig) -> tuple[int, int]:
     pad_x = pad_y = 0.0
     for cam in rig:
         w, h = cam.image_size
-        edge = np.concatenate([np.stack([np.arange(w), np.zeros(w)], 1), np.stack([np.arange(w), np.full(w, h - 1)], 1),
-                               np.stack([np.zeros(h), np.arange(h)], 1), np.stack([np.full(h, w - 1), np.arange(h)], 1)])
+        edge = np.concatenate([np.stack([np.arange(w), np.zeros(w)], 1),  # top, bottom, left, right border pixels
+                               np.stack([np.arange(w), np.full(w, h - 1)], 1),
+                               np.stack([np.zeros(h), np.arange(h)], 1),
+                               np.stack([np.full(h, w - 1), np.arange(h)], 1)])
         und = cam.undistort_points(edge.astype(np.float64))
         pad_x = max(pad_x, -und[:, 0].min(), und[:, 0].max() - (w - 1))
         pad_y = max(pad_y, -und[:, 1].min(), und[:, 1].max() - (h - 1))
