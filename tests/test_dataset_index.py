@@ -177,3 +177,19 @@ def test_status_filters_hide_and_show_rows_in_a_browser(tmp_path: Path) -> None:
         assert visible() == ["a", "b", "d"]
         assert problems == [], problems
         browser.close()
+
+
+def test_a_failed_bout_names_the_upstream_cause_first(tmp_path: Path) -> None:
+    # The 2D checks logged why association then found no one: the index gives the 2D reason, not the consequence
+    # (alphabetically "associate" would come first).
+    from ringcap.qa.dataset import failure_reason
+
+    logs = tmp_path / "logs"
+    for rule, message in (("associate", "expected 2 persons but only 0 were seen by two or more cameras"),
+                          ("checks_2d", "cam01: mean keypoint confidence 0.11")):
+        path = logs / rule / "real" / "all.log"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(f"2026-12-18 00:00:00,000 ERROR ringcap: QAFail: bout 'real': {message}\n")
+    assert failure_reason(logs, "real", "all") == "checks_2d: QAFail: bout 'real': cam01: mean keypoint confidence 0.11"
+    _failed_log(logs, "ingest", "real", "camera 'cam02': video is truncated")
+    assert failure_reason(logs, "real", "all").startswith("ingest: StageError")  # the first stage's error wins

@@ -29,14 +29,27 @@ NOT_RUN = "not run (an upstream job failed or was skipped)"
 STATUS_RANK = {"ok": 0, "warn": 1, "fail": 2, FAILED: 3}
 
 
+# Rules in data-flow order (log directories): the first error upstream is the cause of what failed after it. The
+# 2D checks come before association: a camera set whose 2D model sees no one fails association for that reason.
+RULE_ORDER = ("synth", "ingest", "track", "pose2d", "import_keypoints", "keypoints_from_ground_truth", "checks_2d",
+              "associate", "triangulate", "fit", "ground", "physics", "qa", "export", "dataset")
+
+
+def _upstream_first(path: Path, logs_dir: Path) -> tuple[int, str]:
+    rule = path.relative_to(logs_dir).parts[0]
+    return (RULE_ORDER.index(rule) if rule in RULE_ORDER else len(RULE_ORDER), str(path))
+
+
 def failure_reason(logs_dir: Path, bout: str, camset: str, other_camsets: Iterable[str] = ()) -> str | None:
-    """The first error logged by a job of this bout: per-bout logs ``logs/{rule}/{bout}.log`` and per-camera or
-    per-camera-set logs ``logs/{rule}/{bout}/{name}.log``, except those of the other camera sets, then the dataset
-    table jobs of this camera set (``logs/dataset/{bout}/{camset}/{table}.log``)."""
+    """The first error logged by a job of this bout, upstream first (:data:`RULE_ORDER`): per-bout logs
+    ``logs/{rule}/{bout}.log`` and per-camera or per-camera-set logs ``logs/{rule}/{bout}/{name}.log``, except those
+    of the other camera sets, then the dataset table jobs of this camera set
+    (``logs/dataset/{bout}/{camset}/{table}.log``)."""
     skip = set(other_camsets) - {camset}
-    candidates = (sorted(logs_dir.glob(f"*/{bout}.log"))
-                  + sorted(p for p in logs_dir.glob(f"*/{bout}/*.log") if p.stem not in skip)
-                  + sorted((logs_dir / "dataset" / bout / camset).glob("*.log")))
+    candidates = sorted([*logs_dir.glob(f"*/{bout}.log"),
+                         *(p for p in logs_dir.glob(f"*/{bout}/*.log") if p.stem not in skip),
+                         *(logs_dir / "dataset" / bout / camset).glob("*.log")],
+                        key=lambda p: _upstream_first(p, logs_dir))
     for path in candidates:
         error = _logged_error(path)
         if error:
