@@ -13,8 +13,9 @@ import math
 import numpy as np
 
 from ringcap.qa.data import BoutData
-from ringcap.qa.overlays import Skeleton2D, draw_overlay, jpeg_data_uri, read_camera_frames, reproject
+from ringcap.qa.overlays import jpeg_data_uri, read_camera_frames
 from ringcap.qa.pages import Section, _esc, json_for_script
+from ringcap.qa.sections import detections_and_reprojections
 from ringcap.qa.settings import QASettings
 
 SCRUBBER_JS = """
@@ -66,29 +67,17 @@ def scrubber_section(data: BoutData, settings: QASettings) -> Section | None:
     frames = scrubber_frames(first, n, data.fps, settings)
     if frames.size == 0:
         return None
-    person_of_row: dict[int, int] = {}
-    if data.association is not None:
-        person_of_row = dict(zip(data.association.row.tolist(), data.association.person_id.tolist()))
-    joint_index = {int(f): i for i, f in enumerate(data.joints.frame)} if data.joints is not None else {}
-    kp = data.keypoints
-    detected_xy = kp.predicted_xy if kp is not None else None
+    draw = detections_and_reprojections(data)
     images: dict[str, list[str]] = {}
     figures = []
     for cam in data.rig:
         video, offset = data.video(cam.name)
         raw = read_camera_frames(video, offset, frames.tolist(), cam.image_size, cam.name)
-        mine = np.flatnonzero(kp.camera == cam.name) if kp is not None else np.zeros(0, int)
         w, h = cam.image_size
         width_px = max(16, int(round(settings.scrubber_size_px * w / max(w, h))))  # the longer side capped
         uris = []
         for f in frames.tolist():
-            rows = mine[kp.frame[mine] == f] if kp is not None else mine
-            detections = [Skeleton2D(person_of_row.get(int(r), -1), detected_xy[r]) for r in rows
-                          if detected_xy is not None]
-            reprojections = (reproject(cam, data.joints.person_id, data.joints.points[joint_index[f]])
-                             if f in joint_index and data.joints is not None else [])
-            uris.append(jpeg_data_uri(draw_overlay(raw[f], detections, reprojections, width_px),
-                                      settings.scrubber_jpeg_quality))
+            uris.append(jpeg_data_uri(draw(cam, f, raw[f], width_px), settings.scrubber_jpeg_quality))
         images[cam.name] = uris
         name = _esc(cam.name)
         figures.append(f"<figure><img data-camera='{name}' alt='{name} scrubber frame'>"  # src set by the script

@@ -51,6 +51,34 @@ def _overlay_frames(data: BoutData, settings: QASettings) -> np.ndarray:
     return choose_frames(np.arange(first, first + n), settings.overlay_frames)
 
 
+FrameDrawer = Callable[[Any, int, np.ndarray, int], np.ndarray]
+
+
+def detections_and_reprojections(data: BoutData) -> FrameDrawer:
+    """``draw(camera, frame, image, width_px)``: the image scaled to ``width_px`` with that camera's 2D detections
+    in their person's colour (grey: not associated) and the triangulated joints reprojected; the one drawing of the
+    overlay strips and the frame scrubber."""
+    person_of_row: dict[int, int] = {}
+    if data.association is not None:
+        person_of_row = dict(zip(data.association.row.tolist(), data.association.person_id.tolist()))
+    joints = data.joints
+    joint_index = {int(f): i for i, f in enumerate(joints.frame)} if joints is not None else {}
+    kp = data.keypoints
+    rows_of: dict[tuple[str, int], list[int]] = {}  # (camera, frame) -> keypoint rows, grouped once
+    if kp is not None:
+        for r, (c, f) in enumerate(zip(kp.camera.tolist(), kp.frame.tolist())):
+            rows_of.setdefault((c, int(f)), []).append(r)
+
+    def draw(cam: Any, f: int, image: np.ndarray, width_px: int) -> np.ndarray:
+        detections = ([Skeleton2D(person_of_row.get(r, -1), kp.predicted_xy[r]) for r in rows_of.get((cam.name, f), ())]
+                      if kp is not None else [])
+        reprojections = (reproject(cam, joints.person_id, joints.points[joint_index[f]])
+                         if joints is not None and f in joint_index else [])
+        return draw_overlay(image, detections, reprojections, width_px)
+
+    return draw
+
+
 def overlay_section(data: BoutData, settings: QASettings) -> Section | None:
     """A strip of frames per camera: the video frame (blank without video), the 2D detections in their person's
     colour (grey: rejected by the association) and the triangulated joints reprojected (white-rimmed rings)."""
@@ -59,25 +87,11 @@ def overlay_section(data: BoutData, settings: QASettings) -> Section | None:
     frames = _overlay_frames(data, settings)
     if frames.size == 0:
         return None
-    person_of_row: dict[int, int] = {}
-    if data.association is not None:
-        person_of_row = dict(zip(data.association.row.tolist(), data.association.person_id.tolist()))
-    joint_index = {int(f): i for i, f in enumerate(data.joints.frame)} if data.joints is not None else {}
-    detected_xy = data.keypoints.predicted_xy if data.keypoints is not None else None
-
-    def draw(cam, f, image):
-        detections = []
-        if data.keypoints is not None:
-            rows = np.flatnonzero((data.keypoints.camera == cam.name) & (data.keypoints.frame == f))
-            detections = [Skeleton2D(person_of_row.get(int(r), -1), detected_xy[r]) for r in rows
-                          if detected_xy is not None]
-        reprojections = []
-        if f in joint_index and data.joints is not None:
-            reprojections = reproject(cam, data.joints.person_id, data.joints.points[joint_index[f]])
-        return draw_overlay(image, detections, reprojections, settings.overlay_width_px)
-
-    strips = camera_strips(data.rig, data.video, frames, draw, settings.jpeg_quality)
-    persons = data.joints.person_id.tolist() if data.joints is not None else sorted(set(person_of_row.values()))
+    drawer = detections_and_reprojections(data)
+    strips = camera_strips(data.rig, data.video, frames, lambda cam, f, image: drawer(
+        cam, f, image, settings.overlay_width_px), settings.jpeg_quality)
+    persons = (data.joints.person_id.tolist() if data.joints is not None
+               else sorted(set(data.association.person_id.tolist())) if data.association is not None else [])
     legend = "".join(f"<span><i class='swatch' style='background:{person_hex(p)}'></i>person #{p}</span>"
                      for p in persons)
     legend += (f"<span><i class='swatch' style='background:{UNASSIGNED_HEX}'></i>not associated (?)</span>"
