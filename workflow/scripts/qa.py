@@ -5,9 +5,9 @@ import json
 from pathlib import Path
 
 from ringcap.io.atomic import write_text
+from ringcap.io.floor import read_floor_plane
 from ringcap.logs import job_logging
 from ringcap.qa.data import QAInputs
-from ringcap.ground import read_floor_plane
 from ringcap.qa.report import build_bout_qa
 from ringcap.qa.settings import QASettings
 from ringcap.settings import parse_settings
