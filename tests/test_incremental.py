@@ -91,8 +91,9 @@ LIBRARY_EDITS = {
     "qa/report.py": ({"qa": 4, "all": 1}, set()),
     "qa/static/viewer.js": ({"qa": 4, "all": 1}, set()),  # the viewer the QA pages inline
     "export/usd.py": (EXPORT_AND_DATASET, _dataset_tables(TABLES)),  # the dataset tables are written by ringcap.export
-    # Shared: io/keypoints2d.py is read by every stage from the 2D source on (not by the ingest).
-    "io/keypoints2d.py": (FROM_2D | {"dataset_table": 26}, _dataset_tables(TABLES)),
+    # Shared: io/keypoints2d.py is read by every stage from the 2D source on (not by the ingest, nor by the
+    # dataset tables of the ground truth, which re-run nothing).
+    "io/keypoints2d.py": (FROM_2D, FROM_2D_TABLES),
     # Imported by no stage: a training tool.
     "training/train_priors.py": ({}, set()),
 }
