@@ -112,8 +112,13 @@ def test_bad_input_matrix(tmp_path, tiny_synthetic_bout):
 
     manifest = json.loads((results / "dataset" / "manifest.json").read_text())
     status = {e["bout"]: e for e in manifest["bouts"]}
-    for bout in ok_bouts:
-        assert status[bout]["status"] == "ok"
+    # They finish; QA judges them: the clean ones ok, the two with weak evidence warned about, naming why.
+    for bout in ("good", "spaced", "offset_ok"):
+        assert status[bout]["status"] == "ok", status[bout]
+    assert status["empty_camera"]["status"] == "warn" and any(
+        "cam03" in r for r in status["empty_camera"]["reasons"]), status["empty_camera"]
+    assert status["brief_occlusion"]["status"] == "warn" and any(
+        "filled" in r for r in status["brief_occlusion"]["reasons"]), status["brief_occlusion"]
     for bout, (rule, where, words) in expected.items():
         assert status[bout]["status"] == "failed" and status[bout]["reason"].startswith(rule) and words in \
             status[bout]["reason"], status[bout]
