@@ -44,4 +44,6 @@ def test_workflow_runs_on_slurm(tmp_path, tiny_synthetic_bout):
     # (A 160x120 px bout: coarse; the fit must still not lose accuracy against the triangulation.)
     assert s1["triangulate"]["id_accuracy"] == 1.0 and s1["fit"]["mpjpe_mm"] <= s1["triangulate"]["mpjpe_mm"]
     index = json.loads((tmp_path / "results" / "dataset" / "manifest.json").read_text())
-    assert {(b["bout"], b["status"]) for b in index["bouts"]} == {("s1", "ok"), ("s2", "ok")}
+    # Both finished; QA may warn about the coarse 160x120 bout (its 3D error is ~14 cm), never fail it.
+    status = {b["bout"]: b["status"] for b in index["bouts"]}
+    assert set(status) == {"s1", "s2"} and status["s2"] == "ok" and status["s1"] in ("ok", "warn"), index["bouts"]
