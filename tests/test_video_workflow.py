@@ -45,4 +45,6 @@ def test_video_bout_runs_end_to_end_and_reports_tracking_and_pose_metrics(video_
     assert ">Tracks and 2D keypoints per camera</h2>" in page and "track ids 0, 1" in page
     assert (results / "dataset" / "joints3d" / "bout=vid" / "camset=all" / "part-0.parquet").is_file()
     manifest = json.loads((results / "dataset" / "manifest.json").read_text())
-    assert [e["status"] for e in manifest["bouts"] if e["bout"] == "vid"] == ["ok"]
+    # The bout finished; the index carries QA's verdict (a 20-frame bout may be warned about, never failed).
+    assert [e["status"] for e in manifest["bouts"] if e["bout"] == "vid"] == [metrics["verdict"]["status"]]
+    assert metrics["verdict"]["status"] in ("ok", "warn"), metrics["verdict"]
