@@ -164,6 +164,15 @@ def test_verdict_lists_fails_before_warns() -> None:
     assert out["reasons"][1].startswith("track: cam01:")
 
 
+
+def test_tracks_spanning_a_short_bout_are_not_fragments() -> None:
+    # A 20-frame bout (0.67 s): one 0.6 s track per boxer is the whole bout, not a track broken into pieces.
+    cams = {c: demo_camera(c, track_segment_s=0.6, n_track_segments=2) for c in CAMERAS}
+    short = replace(demo_evidence(cameras=cams), frames=np.arange(20))
+    assert [f for f in run_checks(short, DEMO_STAGES) if f.check == "track_segment_s"] == []
+    # The same pieces in the 3 s bout are fragments.
+    assert {f.check for f in run_checks(demo_evidence(cameras=cams), DEMO_STAGES)} >= {"track_segment_s"}
+
 # --- the evidence, measured from tables -----------------------------------------------------------------------
 
 def test_track_segments_and_bone_length_cv() -> None:

@@ -104,7 +104,10 @@ def _camera_checks(c: _Collector, evidence: BoutEvidence, stages: Mapping[str, A
                 lambda v, lv: f"{v:.0%} of its {e.n_detections} detections associated with a person seen by "
                               f"another camera (< {lv:.0%}): the rest agree with no other view (not people, or a "
                               f"wrong calibration)")
-        if "track" in stages:
+        bout_s = len(evidence.frames) / evidence.fps if evidence.fps > 0 else 0.0
+        # A track cannot outlast the bout: pieces spanning (nearly) all of a short bout are not fragments.
+        whole_bout = e.track_segment_s is not None and bout_s > 0 and e.track_segment_s >= 0.9 * bout_s
+        if "track" in stages and not whole_bout:
             c.judge("track_segment_s", "track", cam, e.track_segment_s, True,
                     lambda v, lv: f"tracks break into short pieces ({e.n_track_segments} segments, median "
                                   f"{v:.2f} s < {lv:g} s): boxes flicker or identities fragment")
