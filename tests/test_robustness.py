@@ -105,8 +105,10 @@ def test_bad_input_matrix(tmp_path, tiny_synthetic_bout):
         log_files = [logs / rule / f"{bout}.log", *sorted((logs / rule / bout).glob("*.log"))]
         text = "".join(p.read_text() for p in log_files if p.is_file())
         assert " ERROR " in text and where in text and words in text, f"{bout}: {text[-800:]}"
-        # nothing partial: no output of the failed job, and no QA for the bout
-        assert not (results / "qa" / bout).exists()
+        # nothing partial: no output of the failed job, and no QA judgement of the bout. The 2D checks run upstream
+        # of association (rule checks_2d) and finish on their own, so they alone may be there.
+        qa_files = {p.name for p in (results / "qa" / bout).rglob("*") if p.is_file()}
+        assert qa_files <= {"checks2d.json"}, f"{bout}: {sorted(qa_files)}"
         assert not list(results.rglob(f".*{bout}*.tmp*"))
     assert not list(results.rglob(".*.*")), "temporary files left behind"
 
