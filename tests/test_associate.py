@@ -274,6 +274,32 @@ def test_person_back_after_a_long_absence_keeps_its_id() -> None:
     assoc = associate(sub, rig, settings)
     mapping = _id_map(assoc, truth[keep])
     assert sorted(mapping.values()) == [0, 1] and len(assoc) == keep.sum()
-    # The control: without per-view ids one of A's two stretches is a third track, cut by n_persons = 2.
+    # Without per-view ids (an imported 2D source) the stretch after the gap continues A's path in time: merged into
+    # A by time, not dropped as a third person by n_persons = 2.
     anon = associate(kp.select(keep), rig, settings)
-    assert len(anon) < keep.sum()
+    assert sorted(_id_map(anon, truth[keep]).values()) == [0, 1] and len(anon) == keep.sum()
+    # The control: without n_persons nothing says there are two people, and the stretch stays a person of its own.
+    free = associate(kp.select(keep), rig, AssociationSettings(reid_max_gap_frames=10))
+    assert len(np.unique(free.person_id)) == 3
+
+
+def _moved_rig(rig: Rig, rotation: np.ndarray, shift: np.ndarray) -> Rig:
+    """The same cameras in a world moved by X' = rotation X + shift."""
+    return Rig(tuple(Camera(c.name, c.K, c.dist, c.R @ rotation.T, c.t - c.R @ rotation.T @ shift, c.image_size)
+                     for c in rig))
+
+
+@pytest.mark.parametrize("rotation", [np.eye(3), np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])],
+                         ids=["floor_raised", "z_sideways"])
+def test_association_does_not_depend_on_the_world_frame(rotation: np.ndarray) -> None:
+    """The scene's calibration expressed in another world (the floor 1.2 m above z = 0, or z lying along the floor
+    as a checkerboard calibration leaves it): the same people, rows and distractor rejection as in the upright
+    world -- the ankle level and the vertical come from the people and the cameras, not from z = 0."""
+    rig, kp, truth = synthetic_scene(seed=1)
+    settings = AssociationSettings(n_persons=2)
+    upright = associate(kp, rig, settings)
+    moved = associate(kp, _moved_rig(rig, rotation, np.array([0.3, -0.2, 1.2])), settings)
+    assert sorted(_id_map(moved, truth).values()) == [0, 1]
+    np.testing.assert_array_equal(np.sort(moved.row), np.sort(upright.row))
+    free = associate(kp, _moved_rig(rig, rotation, np.array([0.3, -0.2, 1.2])), AssociationSettings())
+    assert -1 not in _id_map(free, truth).values()  # the floating distractor is still rejected

@@ -284,6 +284,83 @@ def test_usd_round_trip_joints_mesh_cameras_and_compliance(bout, motions, gt_joi
         np.testing.assert_allclose(uv, cam.project(world_points, distort=False), atol=1e-3)
 
 
+def _motions_in_world(motions, body, world: np.ndarray) -> list[SmplMotion]:
+    """The motions moved rigidly by ``world`` (4, 4): the root turned, the pelvis moved (SMPL's translation is the
+    pelvis' world position less its rest position)."""
+    from scipy.spatial.transform import Rotation
+
+    from ringcap.body import rest_joints
+
+    out = []
+    for m in motions:
+        pelvis = rest_joints(body, m.betas)[0]
+        orient = (Rotation.from_matrix(world[:3, :3]) * Rotation.from_rotvec(m.global_orient)).as_rotvec()
+        transl = (m.transl + pelvis) @ world[:3, :3].T + world[:3, 3] - pelvis
+        out.append(SmplMotion(m.person_id, m.frame, m.betas, orient, m.body_pose, transl))
+    return out
+
+
+@pytest.mark.parametrize("moved", [False, True])
+def test_usd_floor_is_where_the_ground_stage_put_it(motions, body, tmp_path, moved):
+    """/Bout/Floor places the floor frame: its plane is the floor, the people stand on it (heights over it as over
+    the synthetic floor z = 0), also where the calibration's world is tilted 10 deg and its floor at z = -1.3 m."""
+    from pxr import Usd, UsdGeom, UsdSkel
+    from scipy.spatial.transform import Rotation
+
+    from ringcap.ground import floor_frame
+
+    world = np.eye(4)
+    if moved:
+        world[:3, :3] = (Rotation.from_euler("z", 40, degrees=True)
+                         * Rotation.from_euler("x", 10, degrees=True)).as_matrix()
+        world[:3, 3] = [0.7, -2.1, -1.3]
+    w2f_original = floor_frame(np.array([0.0, 0.0, 1.0]), 0.0, np.array([0.3, -0.2, 0.9]))
+    world_to_floor = w2f_original @ np.linalg.inv(world)  # the same floor, seen from the moved world
+    these = _motions_in_world(motions, body, world)
+    path = tmp_path / "floor.usd"
+    write_bout_usd(path, these, body, None, fps_hz=FPS, world_to_floor=world_to_floor, floor_source="sheet")
+    assert validation_errors(path) == []
+    stage = Usd.Stage.Open(str(path))
+    assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z and UsdGeom.GetStageMetersPerUnit(stage) == 1.0
+    floor = stage.GetPrimAtPath("/Bout/Floor")
+    assert floor.GetCustomDataByKey("ringcap:floor_source") == "sheet"
+    floor_to_world = np.array(UsdGeom.Xformable(floor).ComputeLocalToWorldTransform(Usd.TimeCode.Default())).T
+    np.testing.assert_allclose(floor_to_world, np.linalg.inv(world_to_floor), atol=1e-9)
+    np.testing.assert_allclose(np.array(floor.GetAttribute("ringcap:worldToFloor").Get()).T, world_to_floor,
+                               atol=1e-9)
+    # The plane's corners, in the bout's world, lie on the floor (height 0 in the floor frame and in the original
+    # world's z), and the plane covers every pelvis position.
+    plane = UsdGeom.Plane(stage.GetPrimAtPath("/Bout/Floor/Plane"))
+    assert plane.GetAxisAttr().Get() == UsdGeom.Tokens.z
+    to_world = np.array(plane.ComputeLocalToWorldTransform(Usd.TimeCode.Default())).T
+    w, ln = plane.GetWidthAttr().Get(), plane.GetLengthAttr().Get()
+    corners = np.array([[sx * w / 2, sy * ln / 2, 0.0, 1.0] for sx in (-1, 1) for sy in (-1, 1)]) @ to_world.T
+    np.testing.assert_allclose((corners @ world_to_floor.T)[:, 2], 0.0, atol=1e-9)
+    np.testing.assert_allclose((corners @ np.linalg.inv(world).T)[:, 2], 0.0, atol=1e-9)
+    cache = UsdSkel.Cache()
+    for original, motion in zip(motions, these):
+        root = UsdSkel.Root(stage.GetPrimAtPath(f"/Bout/Boxers/person_{motion.person_id}"))
+        cache.Populate(root, Usd.PrimDefaultPredicate)
+        query = cache.GetSkelQuery(UsdSkel.Skeleton(root.GetPrim().GetChild("Skel")))
+        _, joints, _ = forward_numpy(body, original.betas, original.global_orient, original.body_pose,
+                                     original.transl)  # (T, 24, 3) on the synthetic floor z = 0
+        for t in range(0, motion.n_frames, 9):
+            skel = np.array(query.ComputeJointSkelTransforms(Usd.TimeCode(float(motion.frame[t]))))[:, 3, :3]
+            in_floor = skel @ world_to_floor[:3, :3].T + world_to_floor[:3, 3]
+            np.testing.assert_allclose(in_floor[:, 2], joints[t, :, 2], atol=1e-5)  # heights over the floor
+            local = np.c_[in_floor, np.ones(24)] @ np.linalg.inv(to_world @ np.linalg.inv(floor_to_world)).T
+            assert (np.abs(local[0, :2]) < [w / 2, ln / 2]).all()  # the pelvis is over the plane
+    if moved:  # the tilted world's own z is not the height: the floor prim is what says where the floor is
+        assert np.abs(np.array([m.transl[:, 2] - o.transl[:, 2] for m, o in zip(these, motions)])).max() > 0.5
+
+
+def test_usd_without_a_floor_has_no_floor_prim(motions, body):
+    stage = build_bout_stage(motions, body, None, fps_hz=FPS)
+    assert not stage.GetPrimAtPath("/Bout/Floor").IsValid()
+    with pytest.raises(StageError, match="not a rigid"):
+        build_bout_stage(motions, body, None, fps_hz=FPS, world_to_floor=2 * np.eye(4))
+
+
 def test_usd_checker_reports_a_broken_binding(motions, body, tmp_path):
     from pxr import UsdSkel
 
@@ -449,6 +526,7 @@ def test_export_and_dataset_rules_end_to_end(tiny_synthetic_bout, tmp_path):
         assert summary["files"]["usd"] == [f"tiny_{camset}{x}.usd" for x in ["", *physics]]
         for name in summary["files"]["usd"]:
             assert validation_errors(exported / name) == []
+        _assert_usd_floor(exported, summary, tmp_path / "results" / "ground" / "tiny" / f"{camset}.json")
         assert sorted(p.name for p in exported.glob("*.npz")) == sorted(
             f"person{k}{x}_poses.npz" for k in (0, 1) for x in ["", *physics])
     # Physics lands in its camera sets' partitions, and its USD skeletons pose as the simulated joints.
@@ -472,6 +550,28 @@ def test_export_and_dataset_rules_end_to_end(tiny_synthetic_bout, tmp_path):
     # modification times only: other stages' code may change under a shared tree while this test runs.)
     dry = run_snakemake(tmp_path, "-n", "--rerun-triggers", "mtime")
     assert "Nothing to be done" in dry.stdout + dry.stderr, dry.stdout[-3000:]
+
+
+def _assert_usd_floor(exported: Path, summary: dict, ground_json: Path) -> None:
+    """Where the ground stage ran (physics' camera sets), every USD of the pair has /Bout/Floor on its floor (the
+    sheet's z = 0 here); elsewhere none."""
+    from pxr import Usd, UsdGeom
+
+    from ringcap.io.floor import read_floor_plane
+
+    for name in summary["files"]["usd"]:
+        stage = Usd.Stage.Open(str(exported / name))
+        floor = stage.GetPrimAtPath("/Bout/Floor")
+        assert floor.IsValid() == ground_json.is_file(), name
+        if not ground_json.is_file():
+            assert summary["floor"] is None
+            continue
+        normal, offset = read_floor_plane(ground_json)
+        to_world = np.array(UsdGeom.Xformable(floor).ComputeLocalToWorldTransform(Usd.TimeCode.Default())).T
+        on_floor = np.array([[0.0, 0.0, 0.0, 1.0], [1.0, 0.0, 0.0, 1.0], [0.0, 1.0, 0.0, 1.0]]) @ to_world.T
+        np.testing.assert_allclose(on_floor[:, :3] @ normal + offset, 0.0, atol=1e-9)  # z = 0 there is the floor
+        np.testing.assert_allclose(to_world[:3, 2], normal, atol=1e-9)  # and its z is the floor's up
+        np.testing.assert_allclose(np.linalg.inv(to_world), summary["floor"]["world_to_floor"], atol=1e-9)
 
 
 def _assert_usd_joints_match(path, physics_table) -> None:

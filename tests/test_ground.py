@@ -8,6 +8,8 @@ from ringcap.body import forward_numpy, load_body_model
 from ringcap.errors import ConfigError, StageError
 from ringcap.ground import (GroundSettings, body_foot_reference, estimate_ground, floor_frame, parse_floor,
                             read_joints3d, world_to_floor_of)
+from ringcap.ground.feet import lowest_foot_points
+from ringcap.ground.feet3d import FootPoints, triangulate_feet
 from ringcap.synth.bodies import make_boxers
 from ringcap.synth.motion import generate_motion
 
@@ -35,25 +37,57 @@ def reference(body):
     return body_foot_reference(body)
 
 
+def foot_vertices(body) -> list[int]:
+    """Mesh vertices standing for the FOOT6 keypoints (big toe, small toe, heel; left, right): on the rest pose's
+    sole (canonical frame, Y up), the foremost medial and lateral ones and the hindmost, per foot."""
+    zeros = np.zeros((1, 3))
+    verts, _, coco = forward_numpy(body, np.zeros((1, body.num_betas)), zeros, np.zeros((1, 23, 3)), zeros)
+    verts, coco = verts[0], coco[0]
+    sole = verts[:, 1].min()
+    horizontal = (coco[0] - coco[11:13].mean(axis=0)) * [1.0, 0.0, 1.0]
+    forward = horizontal / np.linalg.norm(horizontal)  # nose ahead of the hips
+    out = []
+    for ankle in (coco[15], coco[16]):  # left, right
+        near = (np.linalg.norm(verts - ankle, axis=1) < 0.3) & (verts[:, 1] < sole + 0.01)
+        idx = np.flatnonzero(near)
+        ahead, medial = verts[idx] @ forward, -np.abs(verts[idx, 0])
+        front = ahead > ahead.max() - 0.04
+        out += [int(idx[front][np.argmax(medial[front])]), int(idx[front][np.argmin(medial[front])]),
+                int(idx[np.argmin(ahead)])]
+    return out
+
+
 @pytest.fixture(scope="module")
-def coco(body):
-    """Two synthetic boxers over 4 s: COCO-17 joints (T, 2, 17, 3) m with 5 mm triangulation-like noise; the floor
-    is z = 0 (their soles stand on it)."""
+def bodies(body):
+    """Two synthetic boxers over 4 s on the floor z = 0 (their soles stand on it): COCO-17 joints (T, 2, 17, 3) m
+    with 5 mm triangulation-like noise, and FOOT6 foot points (T, 2, 6, 3) m on their soles with the same noise."""
     shapes, _ = make_boxers(body, 2, np.random.default_rng(4))
     motion = generate_motion(shapes, 4.0, FPS, 4)
-    joints = []
+    feet_idx = foot_vertices(body)
+    joints, feet = [], []
     for b in motion.boxers:
-        _, _, c = forward_numpy(body, np.repeat(b.shape.betas[None], len(b.transl), 0), b.global_orient,
+        v, _, c = forward_numpy(body, np.repeat(b.shape.betas[None], len(b.transl), 0), b.global_orient,
                                 b.body_pose, b.transl)
         joints.append(c)
-    points = np.stack(joints, axis=1)
-    return points + np.random.default_rng(0).normal(0.0, 0.005, points.shape)
+        feet.append(v[:, feet_idx])
+    points, foot_points = np.stack(joints, axis=1), np.stack(feet, axis=1)
+    return (points + np.random.default_rng(0).normal(0.0, 0.005, points.shape),
+            foot_points + np.random.default_rng(1).normal(0.0, 0.005, foot_points.shape))
 
 
-def run(points, settings=GroundSettings(), sheet=None, reference=(0.1, 0.9)):
+@pytest.fixture(scope="module")
+def coco(bodies):
+    return bodies[0]
+
+
+def run(points, settings=GroundSettings(), sheet=None, reference=(0.1, 0.9), feet=None):
     usable = np.all(np.isfinite(points), axis=-1)
     return estimate_ground(points, usable, np.full(usable.shape, 4), np.arange(points.shape[1]), FPS, settings,
-                           reference, sheet, bout="b1", camset="all")
+                           reference, sheet, bout="b1", camset="all", feet=feet)
+
+
+def foot_points(points: np.ndarray, views: int = 4) -> FootPoints:
+    return FootPoints(points, np.where(np.isfinite(points).all(axis=-1), views, 0))
 
 
 def test_body_reference_is_a_plausible_ankle(reference):
@@ -96,6 +130,90 @@ def test_floor_found_in_a_moved_world_frame(coco, reference):
     h_orig = (x @ original.world_to_floor[:3, :3].T + original.world_to_floor[:3, 3])[:, 2]
     h_moved = (moved(x, rot, t) @ ground.world_to_floor[:3, :3].T + ground.world_to_floor[:3, 3])[:, 2]
     np.testing.assert_allclose(h_moved, h_orig, atol=1e-6)
+
+
+def test_foot_keypoints_give_the_floor_in_a_moved_world_frame(bodies, reference):
+    """The soles from the foot points (on the mesh's sole), in the issue's moved world: the floor within 1 deg and
+    10 mm, whatever the ankle height says (a wrong one moves the ankle method's floor, not this one)."""
+    coco, feet = bodies
+    rot, t = moved_world()
+    wrong_ankle = GroundSettings(ankle_height_m=0.2, foot_keypoints=True)  # 10 cm off: the ankle method is misled
+    ground = run(moved(coco, rot, t), wrong_ankle, reference=reference, feet=foot_points(moved(feet, rot, t)))
+    assert ground.sole_source == "foot_keypoints" and ground.to_json()["sole_source"] == "foot_keypoints"
+    true_normal = rot @ np.array([0.0, 0.0, 1.0])
+    assert np.degrees(np.arccos(np.clip(ground.normal @ true_normal, -1, 1))) < 1.0
+    assert abs(ground.offset_m - (-true_normal @ t)) < 0.010
+    assert ground.inconsistent_persons == [] and all(p.ankle_height_m is None for p in ground.persons)
+    assert ground.inlier_fraction > 0.5
+    by_ankles = run(moved(coco, rot, t), wrong_ankle, reference=reference)
+    assert by_ankles.sole_source == "ankle_minus_body_model"
+    assert abs(by_ankles.offset_m - (-true_normal @ t)) > 0.05
+
+
+def test_without_foot_keypoints_the_ankles_give_the_soles(bodies, reference):
+    coco, feet = bodies
+    plain = run(coco, reference=reference)
+    by_feet = GroundSettings(foot_keypoints=True)
+    for missing in (None, foot_points(np.full_like(feet, np.nan))):  # no feet table / a source without feet
+        ground = run(coco, by_feet, reference=reference, feet=missing)
+        assert ground.sole_source == "ankle_minus_body_model" and not ground.warnings
+        assert ground.offset_m == plain.offset_m and all(p.ankle_height_m is not None for p in ground.persons)
+    # the default leaves foot keypoints unused (see GroundSettings.foot_keypoints)
+    assert run(coco, reference=reference, feet=foot_points(feet)).sole_source == "ankle_minus_body_model"
+    sparse = np.full_like(feet, np.nan)
+    sparse[:5] = feet[:5]  # too few standing feet with foot keypoints: the ankles, with a warning
+    ground = run(coco, by_feet, reference=reference, feet=foot_points(sparse))
+    assert ground.sole_source == "ankle_minus_body_model" and ground.offset_m == plain.offset_m
+    assert any("foot keypoints" in w for w in ground.warnings)
+
+
+def test_lowest_foot_points_skip_keypoints_far_from_their_ankle():
+    ankles = np.array([[[[0.0, 0.0, 0.1], [0.3, 0.0, 0.1]]]])  # (1, 1, 2, 3): left, right
+    feet = np.array([[[[0.1, 0.0, 0.02], [0.1, 0.05, 0.01], [-0.05, 0.0, 0.03],  # left: small toe lowest
+                       [0.3, 0.0, -0.5], [0.35, 0.0, 0.04], [np.nan] * 3]]])  # right: big toe 0.6 m off
+    views = np.array([[[2, 3, 4, 4, 2, 0]]])
+    soles, sole_views = lowest_foot_points(feet, views, ankles, np.array([0.0, 0.0, 1.0]), 0.3, 0.0)
+    np.testing.assert_allclose(soles[0, 0], [[0.1, 0.05, 0.01], [0.35, 0.0, 0.04]])
+    assert sole_views[0, 0].tolist() == [3, 2]
+    soles, _ = lowest_foot_points(feet, views, ankles, np.array([0.0, 0.0, 1.0]), 0.3, 0.01)
+    assert soles[0, 0, 0, 2] == pytest.approx(0.0)
+
+
+def test_triangulate_feet_follows_the_association_rows():
+    """Foot points projected into three cameras, rows in the camera set's order (shuffled within a camera),
+    triangulated back on the joints' grid; rows that disagree with the association are refused."""
+    from support import tiny_rig
+
+    from ringcap.associate.result import Association
+    from ringcap.io.feet2d import Feet2D
+
+    rig = tiny_rig(3, size=(640, 480))
+    rng = np.random.default_rng(3)
+    frames, persons = np.array([10, 11, 12]), np.array([0, 5])
+    truth = rng.uniform(-0.5, 0.5, (3, 2, 6, 3)) * [1, 1, 0.1]  # (T, P, 6, 3) m near the floor
+    truth[1, 1, 4] = np.nan  # a keypoint nobody saw
+    parts, assoc = [], []
+    for c, camera in enumerate(rig):
+        order = rng.permutation(6)  # (frame, person) pairs in a camera's own row order
+        t_idx, p_idx = np.divmod(order, 2)
+        xy = camera.project(truth[t_idx, p_idx].reshape(-1, 3)).reshape(6, 6, 2)
+        start = sum(len(p) for p in parts)
+        parts.append(Feet2D(frames[t_idx], np.full(6, camera.name), np.full(6, -1), xy,
+                            np.where(np.isfinite(xy[..., 0]), 0.9, 0.0)))
+        assoc += [(frames[t], persons[p], camera.name, start + i) for i, (t, p) in enumerate(zip(t_idx, p_idx))]
+    feet = Feet2D.concat(parts)
+    f, pid, cam, row = (np.array(v) for v in zip(*assoc))
+    association = Association(f, pid, cam, row, np.full(len(f), -1), np.full(len(f), 3), np.zeros(len(f)),
+                              np.zeros(len(f)))
+    got = triangulate_feet(feet, association, rig, frames, persons, min_confidence=0.1, threshold_px=15.0,
+                           per_joint=False)
+    np.testing.assert_allclose(got.points, truth, atol=1e-6)
+    assert got.views[0, 0].tolist() == [3] * 6 and got.views[1, 1, 4] == 0
+    shifted = Association(f, pid, cam, (row + 1) % len(feet), np.full(len(f), -1), np.full(len(f), 3),
+                          np.zeros(len(f)), np.zeros(len(f)))
+    with pytest.raises(StageError, match="do not match the keypoints2d"):
+        triangulate_feet(feet, shifted, rig, frames, persons, min_confidence=0.1, threshold_px=15.0,
+                         per_joint=False)
 
 
 def test_a_person_below_the_floor_is_named(coco, reference):

@@ -11,9 +11,12 @@ import pyarrow.parquet as pq
 import pytest
 
 from ringcap.errors import StageError
-from ringcap.io.keypoint_json import read_coco_keypoints_json, read_openpose_dir
+from ringcap.io.feet2d import read_camera_set_feet, read_feet2d, write_feet2d
+from ringcap.io.keypoint_json import (import_camera_keypoints_with_feet, read_coco_keypoints_json, read_openpose_dir,
+                                      read_openpose_dir_with_feet)
 from ringcap.io.keypoints2d import Keypoints2D, read_keypoints2d, write_keypoints2d
 from ringcap.io.parquet import read_metadata
+from ringcap.io.tables import FOOT6, validate_table
 from ringcap.joints import COCO17
 
 REALDATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "realdata" / "pose2sim-demo-multiperson"
@@ -81,6 +84,72 @@ def test_openpose_layouts_map_to_coco17_by_name(tmp_path: Path, names: list[str]
         assert np.isnan(second.xy[:, 0]).all() and (second.confidence[:, 0] == 0).all()
         # box: extent of the present keypoints
         np.testing.assert_allclose(first.box[0], [240, 92, 360, 490])
+
+
+# FOOT6 by OpenPose name (both BODY_25 and BODY_25B name their feet so).
+FOOT6_OPENPOSE = {"left_big_toe": "LBigToe", "left_small_toe": "LSmallToe", "left_heel": "LHeel",
+                  "right_big_toe": "RBigToe", "right_small_toe": "RSmallToe", "right_heel": "RHeel"}
+
+
+@pytest.mark.parametrize("names, layout", [(BODY_25_NAMES, "BODY_25"), (BODY_25B_NAMES, "BODY_25B")])
+def test_openpose_feet_are_kept_in_foot6_order_row_for_row(tmp_path: Path, names: list[str], layout: str) -> None:
+    """Each foot keypoint lands in its FOOT6 column, found by its OpenPose name; the feet's rows are the body's."""
+    _write_openpose(tmp_path, names)
+    # _openpose_person puts a non-COCO joint at index i at (300 + i, 300 + i) px with confidence 0.5 + 0.01 i.
+    index = [names.index(FOOT6_OPENPOSE[name]) for name in FOOT6]
+    for chosen in ("auto", layout):
+        kp, feet = read_openpose_dir_with_feet(tmp_path, "cam01", layout=chosen)
+        assert len(feet) == len(kp) == 6
+        np.testing.assert_array_equal(feet.frame, kp.frame)
+        np.testing.assert_array_equal(feet.camera, kp.camera)
+        np.testing.assert_array_equal(feet.track_id, kp.track_id)
+        expected = 300.0 + np.array(index, dtype=np.float32)
+        np.testing.assert_allclose(feet.xy[..., 0], np.broadcast_to(expected, (6, 6)))
+        np.testing.assert_allclose(feet.xy[..., 1], np.broadcast_to(expected, (6, 6)))
+        np.testing.assert_allclose(feet.confidence, np.broadcast_to(0.5 + 0.01 * np.array(index), (6, 6)), atol=1e-6)
+
+
+def test_a_missing_foot_keypoint_is_nan_and_sources_without_feet_give_missing_rows(tmp_path: Path) -> None:
+    people = []
+    for drop in (None, "LHeel"):
+        flat = _openpose_person(BODY_25B_NAMES)
+        if drop:
+            i = BODY_25B_NAMES.index(drop)
+            flat[3 * i: 3 * i + 3] = [0.0, 0.0, 0.0]
+        people.append({"person_id": [-1], "pose_keypoints_2d": flat})
+    (tmp_path / "b25b").mkdir()
+    (tmp_path / "b25b" / "cam01.0003.json").write_text(json.dumps({"people": people}))
+    kp, feet = import_camera_keypoints_with_feet(tmp_path / "b25b", "openpose", "cam01", frame_offset=5)
+    assert kp.frame.tolist() == feet.frame.tolist() == [8, 8]  # the offset moves the feet too
+    heel = FOOT6.index("left_heel")
+    assert np.isnan(feet.xy[1, heel]).all() and feet.confidence[1, heel] == 0
+    assert np.isfinite(feet.xy[0]).all() and np.isfinite(np.delete(feet.xy[1], heel, axis=0)).all()
+    # COCO-18 OpenPose and COCO-17 JSON carry no feet: same rows, every foot keypoint missing.
+    _write_openpose(tmp_path / "coco18", COCO_18_NAMES)
+    kp, feet = import_camera_keypoints_with_feet(tmp_path / "coco18", "openpose", "cam01")
+    assert len(feet) == len(kp) == 6 and np.isnan(feet.xy).all() and not feet.any_present
+    kps = np.array([[*FIGURE[n], 0.9] for n in COCO17])
+    (tmp_path / "res.json").write_text(json.dumps([{"image_id": 5, "keypoints": kps.ravel().tolist()}]))
+    kp, feet = import_camera_keypoints_with_feet(tmp_path / "res.json", "coco17", "camA")
+    assert feet.frame.tolist() == kp.frame.tolist() == [5] and not feet.any_present
+
+
+def test_feet2d_round_trip_through_its_table_contract(tmp_path: Path) -> None:
+    _write_openpose(tmp_path / "op", BODY_25_NAMES)
+    kp, feet = read_openpose_dir_with_feet(tmp_path / "op", "cam01")
+    path = tmp_path / "feet.parquet"
+    write_feet2d(feet, path, {"bout": "b01", "camera": "cam01", "fps": 60.0, "source": "imported",
+                              "config_hash": "0" * 16})
+    validate_table(path)  # the registry's feet2d contract: columns, foot_names, required metadata
+    assert read_metadata(path)["foot_names"] == list(FOOT6)
+    back = read_feet2d(path)
+    for name in ("frame", "camera", "track_id", "xy", "confidence"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(feet, name))
+    both = read_camera_set_feet([path, path])
+    assert len(both) == 2 * len(feet)
+    write_keypoints2d(kp, tmp_path / "kp.parquet")
+    with pytest.raises(StageError, match=r"kp\.parquet.*keypoints2d"):  # a body table is no foot table
+        read_feet2d(tmp_path / "kp.parquet")
 
 
 def test_openpose_track_ids_trusted_only_when_unique(tmp_path: Path) -> None:
@@ -203,3 +272,15 @@ def test_real_pose2sim_openpose_dir() -> None:
     eye_nose = np.linalg.norm(kp.xy[ok][:, 1:3] - kp.xy[ok][:, None, 0], axis=-1)
     height = kp.box[ok, 3] - kp.box[ok, 1]
     assert np.median(eye_nose / height[:, None]) < 0.1
+    # BODY_25B's feet (FOOT6: big toe, small toe, heel; left, right): each within a fifth of the person's height of
+    # its own ankle, the heel the nearest, and nearer its own ankle than the other one where the ankles are apart.
+    _, feet = read_openpose_dir_with_feet(directory, "cam01")
+    height = kp.box[:, 3] - kp.box[:, 1]
+    for foot, own, other in ((slice(0, 3), 15, 16), (slice(3, 6), 16, 15)):
+        seen = (feet.confidence[:, foot] > 0.3).all(axis=1) & (kp.confidence[:, [15, 16]] > 0.3).all(axis=1)
+        to_own = np.linalg.norm(feet.xy[seen, foot] - kp.xy[seen, own, None], axis=-1) / height[seen, None]
+        to_other = np.linalg.norm(feet.xy[seen, foot] - kp.xy[seen, other, None], axis=-1) / height[seen, None]
+        apart = np.linalg.norm(kp.xy[seen, 15] - kp.xy[seen, 16], axis=-1) / height[seen] > 0.1
+        median = np.median(to_own, axis=0)
+        assert seen.sum() > 100 and (median < 0.2).all() and median.argmin() == 2, median
+        assert (to_own < to_other)[apart].mean() > 0.7

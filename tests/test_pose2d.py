@@ -98,11 +98,11 @@ def test_estimator_batches_and_pads_static_batch_models(tmp_path):
         PoseEstimator(PoseSettings(model=str(tmp_path / "static.onnx"), decode="soft"))
 
 
-def test_wrong_output_shape_is_a_clear_error(tmp_path):
+def test_wrong_output_shape_is_a_clear_error_when_the_model_loads(tmp_path):
     export_onnx(torch.nn.AvgPool2d(4), torch.zeros(1, 3, 256, 192), tmp_path / "bad.onnx", "heatmaps")
-    est = PoseEstimator(PoseSettings(model=str(tmp_path / "bad.onnx"), threads=1))
-    with pytest.raises(StageError, match="COCO17 heatmaps"):
-        est.run(np.zeros((2, 3, 256, 192), np.float32))
+    with pytest.raises(StageError, match=r"bad\.onnx' has outputs heatmaps \(batch, 3, 64, 48\): not a known pose "
+                                         r"layout\. ringcap reads heatmap: one output \(B, K, h, w\)"):
+        PoseEstimator(PoseSettings(model=str(tmp_path / "bad.onnx"), threads=1))
 
 
 def _gt_tracks(bout_dir, camera):
@@ -219,9 +219,12 @@ def test_track_and_pose2d_rules_on_a_video_bout(small_bout, tmp_path):
 
     from conftest import SNAKEMAKE
     from ringcap.io.keypoints2d import read_keypoints2d
-    from support import REPO, synthetic_bout_row, write_config, write_sheet
+    from support import REPO, synthetic_bout_row, write_coco_keypoints_from_ground_truth, write_config, write_sheet
 
-    row = {**synthetic_bout_row(small_bout, "vid"), "source2d": "video", "frame_offsets": "cam01=0;cam02=3"}
+    # Imported keypoints beside the videos (the true 2D as COCO results): the reference of pose2d's cross-check.
+    reference = write_coco_keypoints_from_ground_truth(small_bout, tmp_path / "reference")
+    row = {**synthetic_bout_row(small_bout, "vid"), "source2d": "video", "frame_offsets": "cam01=0;cam02=3",
+           "keypoints": ";".join(f"{c}={p}" for c, p in reference.items()), "keypoints_format": "coco17"}
     write_sheet(tmp_path / "bouts.tsv", [row])
     write_config(tmp_path / "config.yaml", tmp_path / "bouts.tsv")
     rules = REPO / "workflow" / "rules"
@@ -237,6 +240,44 @@ def test_track_and_pose2d_rules_on_a_video_bout(small_bout, tmp_path):
     # The worst camera's recall is bounded by the demo detector: a boxer mostly hidden behind the other is missed.
     assert set(track["per_camera"]) == {"cam01", "cam02"} and track["idf1"] >= 0.7 and track["precision_worst"] >= 0.9
     assert pose["pck10"] >= 0.8 and 0 <= pose["pck05_worst"] <= pose["pck05"] <= 1
+    # cam01 (offset 0: the reference's frames are its video frames) against the imported keypoints.
+    cam01 = pose["per_camera"]["cam01"]
+    # Recall is bounded by the detections (the demo detector misses a hidden boxer), and a half-hidden person's
+    # visible keypoints span less than his box.
+    assert 0.6 <= cam01["reference_recall50"] <= cam01["detections"] / cam01["reference_persons"], cam01
+    assert cam01["reference_pck10"] >= 0.6 and "reference_recall50_worst" in pose, cam01
     kp = read_keypoints2d(tmp_path / "results" / "keypoints2d" / "vid" / "cam02.parquet")
     assert kp.frames.min() >= 3 and set(kp.track_id.tolist()) <= {0, 1}  # bout timeline, tracker ids
     assert (tmp_path / "benchmarks" / "pose2d" / "vid" / "cam02.tsv").exists()
+
+
+def test_reference_metrics_score_recall_and_pck_against_imported_keypoints():
+    """A bout with videos and imported keypoints: recall of the reference's persons by the tracked boxes (IoU >=
+    0.5 against the extent of their confident keypoints) and PCK@0.1 of that box's diagonal."""
+    from ringcap.io.keypoints2d import Keypoints2D
+    from ringcap.pose2d import reference_metrics
+
+    rng = np.random.default_rng(5)
+
+    def person(x0, y0):
+        return np.stack([rng.uniform(x0, x0 + 60, 17), rng.uniform(y0, y0 + 200, 17)], -1).astype(np.float32)
+
+    a0, b0, a1, faint = person(100, 100), person(300, 100), person(110, 100), person(500, 50)
+    conf_faint = np.zeros(17, np.float32)
+    conf_faint[:3] = 0.9  # three confident keypoints: not a reference person
+    ref = Keypoints2D(np.array([0, 0, 1, 1]), np.full(4, "cam01"), np.full(4, -1), np.stack([a0, b0, a1, faint]),
+                      np.stack([np.full(17, 0.8, np.float32)] * 3 + [conf_faint]), np.full((4, 4), np.nan, np.float32))
+
+    def box_of(p):
+        return np.array([*p.min(0) - 5, *p.max(0) + 5], np.float32)  # a detection box a little larger
+
+    conf0 = np.ones(17, np.float32)
+    conf0[:5] = 0  # five keypoints without prediction (a hidden boxer's): misses
+    pred = Keypoints2D(np.array([0, 1]), np.full(2, "cam01"), np.array([0, 0]), np.stack([a0 + 5, a1 + 60]),
+                       np.stack([conf0, np.ones(17, np.float32)]), np.stack([box_of(a0), box_of(a1)]))
+    m = reference_metrics(pred, ref)
+    assert m["reference_persons"] == 3  # b0 missed; the faint row is no person
+    assert m["reference_recall50"] == pytest.approx(2 / 3)
+    assert m["reference_pck10"] == pytest.approx(12 / 51)  # a0's 12 predicted within 7 px; a1's all 60 px off
+    empty = reference_metrics(pred, ref.select(np.array([3])))
+    assert empty["reference_persons"] == 0 and np.isnan(empty["reference_recall50"])

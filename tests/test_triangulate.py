@@ -6,13 +6,15 @@ from itertools import combinations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from ringcap.associate.result import Association
 from ringcap.cameras import Camera, Rig
 from ringcap.io.keypoints2d import Keypoints2D
 from ringcap.joints import COCO17_BONES
 from ringcap.triangulate import dlt
-from ringcap.triangulate.dlt import design_matrix, triangulate_robust, triangulate_weighted, view_weights
+from ringcap.triangulate.dlt import (centred_projections, design_matrix, rig_centre, triangulate_robust,
+                                    triangulate_weighted, view_weights)
 from ringcap.triangulate.ekf import EKFSettings, ekf_track
 from ringcap.triangulate.noise import NoiseSettings, simulate_detections
 from ringcap.triangulate.outliers import TrajectorySettings, bone_outliers, clean_trajectories, fill_gaps
@@ -78,12 +80,36 @@ def test_agrees_with_literal_svd_of_eq1(rig: Rig) -> None:
     xy = _views(rig, truth) + rng.normal(0, 8.0, (n, 5, 2))
     w = rng.uniform(0.1, 1.0, (n, 5)) * (rng.random((n, 5)) > 0.3)
     ok = (w > 0).sum(axis=1) >= 2
-    vh = np.linalg.svd(design_matrix(rig.projection_matrices(), xy, w))[2][:, -1]
-    ref = vh[:, :3] / vh[:, 3:]
+    # Eq. 1 about the rig's centre (the kernel's frame: the module docstring says why)
+    centre = rig_centre(rig.projection_matrices())
+    vh = np.linalg.svd(design_matrix(centred_projections(rig.projection_matrices(), centre), xy, w))[2][:, -1]
+    ref = vh[:, :3] / vh[:, 3:] + centre
     est = triangulate_weighted(rig.projection_matrices(), xy, w)
     rel = np.linalg.norm(est[ok] - ref[ok], axis=1) / np.linalg.norm(ref[ok], axis=1)
     assert rel.max() < 1e-9
     assert np.isnan(est[~ok]).all()
+    np.testing.assert_allclose(centre, np.mean([cam.center for cam in rig], axis=0), atol=1e-12)
+
+
+def test_points_move_with_the_world_frame(rig: Rig) -> None:
+    """The same noisy 2D in a rig moved to another world frame (rotated, shifted by metres): the same points,
+    moved; Eq. 1 solved in the calibration's own world (the literal SVD) is not, by up to centimetres."""
+    rng = np.random.default_rng(12)
+    truth = rng.uniform([-2, -2, 0], [2, 2, 2], (3000, 3))
+    xy = _views(rig, truth) + rng.normal(0, 6.0, (3000, 5, 2))
+    w = rng.uniform(0.2, 1.0, (3000, 5))
+    rot = Rotation.from_euler("zx", [40, 10], degrees=True).as_matrix()
+    shift = np.array([0.7, -2.1, -1.3])
+    moved = Rig(tuple(Camera(c.name, c.K, c.dist, c.R @ rot.T, c.t - c.R @ rot.T @ shift, c.image_size)
+                      for c in rig))
+    est = triangulate_weighted(rig.projection_matrices(), xy, w)
+    est_moved = triangulate_weighted(moved.projection_matrices(), xy, w)
+    assert np.abs((est_moved - shift) @ rot - est).max() < 1e-9
+    literal = {}
+    for name, r in (("original", rig), ("moved", moved)):
+        vh = np.linalg.svd(design_matrix(r.projection_matrices(), xy, w))[2][:, -1]
+        literal[name] = vh[:, :3] / vh[:, 3:]
+    assert np.abs((literal["moved"] - shift) @ rot - literal["original"]).max() > 1e-3
 
 
 def test_eigh_fallback_matches_newton(rig: Rig, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -182,7 +182,8 @@ class Camera:
 
 @dataclass(frozen=True, eq=False)
 class Rig:
-    """An ordered set of cameras sharing one world frame (metres, Z up)."""
+    """An ordered set of cameras sharing one world frame (metres; any orientation: where the floor lies and which
+    way is up come from the ground stage, not from z)."""
 
     cameras: tuple[Camera, ...]
     _index: dict[str, int] = field(init=False, repr=False)

@@ -116,3 +116,13 @@ def ground_truth_inputs(wildcards):
     if not bout.ground_truth:
         return {}
     return {"ground_truth_files": bout_sources(wildcards) if bout.bout_id in SYNTHETIC else existing([bout.ground_truth])}
+
+
+def ground_foot_inputs(wildcards):
+    """For bouts with imported keypoints (the only 2D source that may carry foot keypoints): the camera set's foot
+    keypoint files, the association indexing their rows and the calibration, to triangulate the soles of the feet."""
+    if BOUTS[wildcards.bout].source2d != "keypoints":
+        return {}
+    return {"feet": [f"results/feet2d/{wildcards.bout}/{c}.parquet" for c in camset_cameras(wildcards)],
+            "association": f"results/associate/{wildcards.bout}/{wildcards.camset}.parquet",
+            "calibration": f"results/ingest/{wildcards.bout}/calibration.json"}

@@ -4,6 +4,7 @@
 
 rule ground:
     input:
+        unpack(ground_foot_inputs),
         joints3d="results/triangulate/{bout}/{camset}.parquet",
         manifest="results/ingest/{bout}/manifest.json",
     output:
@@ -12,6 +13,8 @@ rule ground:
         settings=config.get("ground", {}),
         floor=lambda wc: BOUTS[wc.bout].floor or "",
         body_model=config.get("fit", {}).get("body_model_path"),  # ankle height of the fit's body model
+        cameras=camset_cameras,
+        triangulation=config["triangulation"],  # the foot keypoints are triangulated as the joints are
         code=script_code("../scripts/ground.py"),
     log:
         "logs/ground/{bout}/{camset}.log",

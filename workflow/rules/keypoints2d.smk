@@ -7,7 +7,8 @@ rule import_keypoints:
         keypoints=lambda wc: existing([BOUTS[wc.bout].keypoints[wc.camera]]),
         manifest="results/ingest/{bout}/manifest.json",
     output:
-        "results/keypoints2d/{bout}/{camera}.parquet",
+        keypoints="results/keypoints2d/{bout}/{camera}.parquet",
+        feet="results/feet2d/{bout}/{camera}.parquet",  # the foot keypoints of the same rows (ground stage)
     wildcard_constraints:
         bout=_alternatives(bouts_with_source("keypoints")),
     params:

@@ -54,6 +54,8 @@ rule pose2d:
     params:
         settings=config.get("pose2d", {}),
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
+        # A bout with both videos and imported keypoints: the keypoints are the QA's reference (recall, PCK).
+        reference=lambda wc: [BOUTS[wc.bout].keypoints.get(wc.camera, ""), BOUTS[wc.bout].keypoints_format],
         code=script_code("../scripts/pose2d.py"),
         model=lambda wc: model_hash(POSE_MODEL),
     log:

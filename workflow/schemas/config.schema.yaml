@@ -202,12 +202,16 @@ properties:
         type: integer
         default: 3
       floor_z_m:
-        description: Height of the floor (ring canvas) in the world frame, m.
-        type: number
-        default: 0.0
+        description: "null (default) estimates the people's ankle level from the tracks (the support-weighted
+          median along their mean spine direction; the world may put the floor anywhere, z need not be up); a
+          number fixes it to the plane z = floor_z_m of the world, m."
+        type:
+        - number
+        - 'null'
+        default: null
       max_floor_clearance_m:
-        description: A candidate whose lowest ankle is higher above the floor than this is implausible, m; null
-          disables.
+        description: A candidate whose lowest ankle is higher above the people's ankle level than this is
+          implausible, m; null disables.
         type:
         - number
         - 'null'
@@ -348,7 +352,8 @@ properties:
         type: object
         default: {}
         additionalProperties: false
-        description: The person detector, an ONNX model with the contract of an exported YOLOX detector;
+        description: The person detector, an ONNX export of the YOLOX, RTMDet (mmdeploy) or YOLOv8 family, its
+          input size and layout (NCHW or NHWC) read from the graph; examples in config/models/;
           ringcap.detect.DetectorSettings.
         properties:
           model:
@@ -356,6 +361,18 @@ properties:
               synthetic renders).
             type: string
             default: ringcap_detector.onnx
+          family:
+            description: 'Output layout: `yolox` (one output (1, N, 5 + C): cx, cy, w, h, objectness, class scores),
+              `rtmdet` (mmdeploy `dets` (1, N, 5) x0, y0, x1, y1, score and `labels` (1, N)), `yolov8` (one output
+              (1, 4 + C, N): cx, cy, w, h, class scores), or `auto` (from the graph''s outputs); it sets the defaults
+              of channel_order, mean, std and letterbox_center.'
+            type: string
+            enum:
+            - auto
+            - yolox
+            - rtmdet
+            - yolov8
+            default: auto
           input_hw:
             description: Input height and width used when the model's input shape is dynamic, px.
             type: array
@@ -365,42 +382,52 @@ properties:
             - 256
             - 320
           channel_order:
-            description: Channel order the model expects (`bgr` for YOLOX, `rgb`).
+            description: Channel order the model expects, `bgr` or `rgb`; `auto` = the family's (yolox, rtmdet
+              `bgr`; yolov8 `rgb`).
             type: string
             enum:
+            - auto
             - bgr
             - rgb
-            default: bgr
+            default: auto
           mean:
-            description: Per-channel mean subtracted from the input, 0..255 scale (empty = none).
+            description: Per-channel mean subtracted from the input, 0..255 scale, in channel_order; empty = the
+              family's (yolox none; rtmdet 103.53, 116.28, 123.675; yolov8 0, 0, 0). [0, 0, 0] with std [1, 1, 1]
+              is no normalisation.
             type: array
             items:
               type: number
             default: []
           std:
-            description: Per-channel standard deviation dividing the input, 0..255 scale (empty = none).
+            description: Per-channel standard deviation dividing the input, 0..255 scale, in channel_order; empty
+              = the family's (yolox none; rtmdet 57.375, 57.12, 58.395; yolov8 255, 255, 255).
             type: array
             items:
               type: number
             default: []
           letterbox_center:
-            description: Centre the letterboxed frame (YOLOX pads right and bottom only).
-            type: boolean
-            default: false
+            description: Centre the letterboxed frame (true) or pad right and bottom only (false); null = the
+              family's (yolox, rtmdet false; yolov8 true).
+            type:
+            - boolean
+            - 'null'
+            default: null
           decoded:
-            description: Model outputs are already boxes in input px (YOLOX decode_in_inference), else grid offsets
-              and log sizes.
+            description: yolox family only - model outputs are already boxes in input px (YOLOX
+              decode_in_inference), else grid offsets and log sizes.
             type: boolean
             default: false
           strides:
-            description: Grid strides of the output pyramid levels, px per cell (official YOLOX [8, 16, 32]).
+            description: yolox family, raw outputs - grid strides of the output pyramid levels, px per cell
+              (official YOLOX [8, 16, 32]; a static anchor count that does not match fails when the model loads).
             type: array
             items:
               type: integer
             default:
             - 8
           person_class:
-            description: Index of the person class among the model's class scores.
+            description: Index of the person class among the model's class scores (yolox, yolov8) or labels
+              (rtmdet); 0 in COCO.
             type: integer
             default: 0
           score_threshold:
@@ -549,14 +576,25 @@ properties:
     type: object
     default: {}
     additionalProperties: false
-    description: Top-down 2D pose on the tracked boxes (rule pose2d), an ONNX model with the ViTPose contract
-      (256x192 input, ImageNet normalisation, 17 COCO heatmaps); ringcap.pose2d.PoseSettings.
+    description: Top-down 2D pose on the tracked boxes (rule pose2d), an ONNX heatmap (ViTPose, HRNet) or
+      SimCC (RTMPose) model, its input size and layout (NCHW or NHWC) read from the graph (mmpose's affine crop,
+      ImageNet normalisation, 17 COCO keypoints); examples in config/models/; ringcap.pose2d.PoseSettings.
     properties:
       model:
-        description: Path of the ONNX pose model (an official ViTPose export loads as is), or the name of a shipped
-          asset (the demo's model trained on synthetic renders).
+        description: Path of the ONNX pose model (official ViTPose, HRNet and RTMPose exports load as they are), or
+          the name of a shipped asset (the demo's model trained on synthetic renders).
         type: string
         default: ringcap_pose.onnx
+      family:
+        description: 'Output layout: `heatmap` (one output (B, K, h, w)), `simcc` (`simcc_x` (B, K, Wx) and
+          `simcc_y` (B, K, Hy), RTMPose), or `auto` (from the graph''s outputs). K = 17 (COCO), 26 (Halpe) or
+          133 (COCO-WholeBody): the first 17 keypoints are read.'
+        type: string
+        enum:
+        - auto
+        - heatmap
+        - simcc
+        default: auto
       input_hw:
         description: Input height and width used when the model's input shape is dynamic, px.
         type: array
@@ -566,11 +604,36 @@ properties:
         - 256
         - 192
       padding:
-        description: Box enlargement before the crop, factor (mmpose's 1.25).
+        description: Box enlargement before the crop, factor (mmpose's and RTMPose's 1.25).
         type: number
         default: 1.25
+      channel_order:
+        description: Channel order the model reads, `rgb` (mmpose's ViTPose, HRNet and RTMPose) or `bgr`.
+        type: string
+        enum:
+        - rgb
+        - bgr
+        default: rgb
+      mean:
+        description: Per-channel mean subtracted from the crop, 0..255 scale, in channel_order (ImageNet).
+        type: array
+        items:
+          type: number
+        default:
+        - 123.675
+        - 116.28
+        - 103.53
+      std:
+        description: Per-channel standard deviation dividing the crop, 0..255 scale, in channel_order (ImageNet).
+        type: array
+        items:
+          type: number
+        default:
+        - 58.395
+        - 57.12
+        - 57.375
       decode:
-        description: Sub-pixel heatmap decoding (`dark`, `quarter` shift, or `argmax`).
+        description: Sub-pixel heatmap decoding (`dark`, `quarter` shift, or `argmax`); heatmap family.
         type: string
         enum:
         - dark
@@ -581,12 +644,27 @@ properties:
         description: Size of DARK's Gaussian blur, heatmap px (odd).
         type: integer
         default: 11
+      simcc_split_ratio:
+        description: simcc family - SimCC bins per input px (RTMPose 2.0; checked against the graph's output
+          lengths when they are static), bins/px.
+        type: number
+        default: 2.0
+      simcc_score:
+        description: simcc family - keypoint score from the maxima of its x and y vectors, `min` (mmpose,
+          rtmlib) or `mean`; clipped to 0..1.
+        type: string
+        enum:
+        - min
+        - mean
+        default: min
       flip_test:
-        description: Average with the heatmaps of the horizontally flipped crop (twice the cost).
+        description: Average with the outputs (heatmaps or SimCC vectors) of the horizontally flipped crop (twice
+          the cost).
         type: boolean
         default: false
       flip_shift:
-        description: Shift the flipped heatmaps by 1 px (non-UDP models such as ViTPose's classic head).
+        description: Shift the flipped heatmaps by 1 px (non-UDP models such as ViTPose's classic head); heatmap
+          family (SimCC vectors are flipped without a shift).
         type: boolean
         default: true
       batch_size:
@@ -1341,6 +1419,24 @@ properties:
         description: RANSAC random seed.
         type: integer
         default: 0
+      foot_keypoints:
+        description: Take each sole from the foot's lowest triangulated foot keypoint (heel, big or small toe) where
+          the 2D source carries them (imported OpenPose BODY_25 / BODY_25B), else, and without them, from the ankle
+          less the body model's ankle height; the ground json's sole_source says which. Off by default, as on the
+          Pose2Sim bout OpenPose's triangulated toe points sit 3-8 cm over the sole (floor 77 mm high, the ankles'
+          61 mm).
+        type: boolean
+        default: false
+      foot_keypoint_height_m:
+        description: Height over the floor of a standing foot's lowest foot keypoint (toe tip or heel, annotated on
+          the foot's outline), m; 0 takes it as touching the floor.
+        type: number
+        default: 0.0
+      max_foot_from_ankle_m:
+        description: A foot keypoint farther than this from its ankle is not taken as that foot's sole (a
+          mistriangulation or the other foot's), m.
+        type: number
+        default: 0.3
 required:
 - bouts
 - camera_sets

@@ -8,6 +8,7 @@ from ringcap.export import (ExportSettings, export_bout, joint_tracks_from_joint
                             smpl_motions_from_table)
 from ringcap.io import tables
 from ringcap.io.calibration import read_calibration
+from ringcap.io.floor import world_to_floor_of
 from ringcap.logs import job_logging
 from ringcap.settings import parse_settings
 
@@ -21,8 +22,13 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
     motions = smpl_motions_from_table(tables.read(smpl_path, smpl_kind)[0], where=smpl_path) if smpl_path else None
     tracks = joint_tracks_from_joints3d(tables.read(inp.joints3d, "joints3d")[0], where=inp.joints3d)
     body = load_body_model(params.body_model)
-    physics = (smpl_motions_from_physics(tables.read(inp.physics[0], "physics")[0], motions, body,
-                                         where=inp.physics[0])
-               if inp.physics and motions else None)
+    physics_table, physics_meta = tables.read(inp.physics[0], "physics") if inp.physics else (None, {})
+    physics = (smpl_motions_from_physics(physics_table, motions, body, where=inp.physics[0])
+               if physics_table is not None and motions else None)
+    # The floor the physics ran on (the ground stage's, or the physics.floor_z_m override), where it ran.
+    floor = physics_meta.get("floor_frame") or {}
+    world_to_floor = (world_to_floor_of(floor, f"{inp.physics[0]} (floor_frame)") if "world_to_floor" in floor
+                      else None)
     export_bout(snakemake.output.export, bout=wc.bout, camset=wc.camset, fps_hz=fps, joints=tracks, motions=motions,
-                smpl_source=smpl_source or "none", body=body, rig=rig, settings=settings, physics_motions=physics)
+                smpl_source=smpl_source or "none", body=body, rig=rig, settings=settings, physics_motions=physics,
+                world_to_floor=world_to_floor, floor_source=floor.get("source"))

@@ -8,7 +8,8 @@ from ringcap.io.ground_truth import KIND_KEYPOINTS2D, read_ground_truth
 from ringcap.io.keypoints2d import write_keypoints2d
 from ringcap.io.parquet import config_hash
 from ringcap.logs import job_logging
-from ringcap.pose2d import PoseSettings, pose_camera, pose_metrics
+from ringcap.io.keypoint_json import import_camera_keypoints
+from ringcap.pose2d import PoseSettings, pose_camera, pose_metrics, reference_metrics
 from ringcap.settings import parse_settings
 from ringcap.track import read_tracks
 
@@ -25,5 +26,9 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera {wc.camera!r
                                                        "config_hash": config_hash(snakemake.params.settings)})
     gt = snakemake.params.ground_truth
     truth = read_ground_truth(Path(gt) / "keypoints2d.parquet", KIND_KEYPOINTS2D) if gt else None
-    write_text(snakemake.output.metrics,
-               json.dumps(pose_metrics(kp, truth, wc.camera, frame_offset=cam["offset_frames"]), indent=1))
+    metrics = pose_metrics(kp, truth, wc.camera, frame_offset=cam["offset_frames"])
+    reference, reference_format = snakemake.params.reference
+    if reference and reference_format:
+        metrics.update(reference_metrics(kp, import_camera_keypoints(reference, reference_format, wc.camera,
+                                                                     cam["offset_frames"])))
+    write_text(snakemake.output.metrics, json.dumps(metrics, indent=1))

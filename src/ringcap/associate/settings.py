@@ -33,9 +33,11 @@ class AssociationSettings:
     Rejection of distractors
         n_persons: persons expected (None: keep every plausible track).
         min_track_frames: tracks triangulated in fewer frames are dropped, frames.
-        floor_z_m: height of the floor (ring canvas) in the world frame, m.
-        max_floor_clearance_m: a 3D candidate whose lowest triangulated ankle is higher above the floor than this
-            is implausible (a person stands on the canvas), m; None disables the test.
+        floor_z_m: None (default): the people's ankle level is estimated from the tracks themselves, along
+            their mean spine direction (the calibration's world may put the floor anywhere, and its z axis need
+            not point up); set: the ankle level is the horizontal plane z = floor_z_m of the world, m.
+        max_floor_clearance_m: a 3D candidate whose lowest triangulated ankle is higher above that ankle level
+            than this is implausible (a person stands on the canvas), m; None disables the test.
         max_limb_m: any triangulated COCO17 limb longer than this marks the candidate implausible, m.
         min_plausible_fraction: a track must be plausible in this fraction (0..1) of the frames where it is judged.
     """
@@ -55,7 +57,7 @@ class AssociationSettings:
     max_single_view_px: float = 80.0
     n_persons: int | None = None
     min_track_frames: int = 3
-    floor_z_m: float = 0.0
+    floor_z_m: float | None = None
     max_floor_clearance_m: float | None = 0.5
     max_limb_m: float = 1.0
     min_plausible_fraction: float = 0.5

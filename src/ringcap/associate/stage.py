@@ -7,7 +7,7 @@ from scipy.optimize import linear_sum_assignment
 
 from ringcap.associate.result import Association
 from ringcap.associate.settings import AssociationSettings
-from ringcap.associate.tracking import Track, Tracker
+from ringcap.associate.tracking import Track, Tracker, rig_up
 from ringcap.associate.views import FrameDetections, bout_pair_costs, build_groups
 from ringcap.cameras import Rig
 from ringcap.errors import StageError
@@ -109,7 +109,7 @@ def associate(keypoints: Keypoints2D, rig: Rig, settings: AssociationSettings) -
     pair_hi = np.searchsorted(pi, stops)
     track_ids = keypoints.track_id
     P_all = rig.projection_matrices()
-    tracker = Tracker(s)
+    tracker = Tracker(s, up=rig_up(np.array([cam.R for cam in rig])))
     records: list[Record] = []
     for lo, hi, plo, phi in zip(starts, stops, pair_lo, pair_hi):
         frame = int(frame_of[lo])

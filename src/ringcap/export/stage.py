@@ -20,6 +20,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+import numpy as np
+
 import ringcap
 from ringcap.body import BodyModelData
 from ringcap.cameras import Rig
@@ -104,12 +106,16 @@ def export_bout(out_dir: str | os.PathLike[str], *, bout: str, camset: str, fps_
                 joints: Sequence[JointTrack], motions: Sequence[SmplMotion] | None, smpl_source: str,
                 body: BodyModelData, rig: Rig | None, settings: ExportSettings,
                 metadata: Mapping[str, Any] | None = None,
-                physics_motions: Sequence[SmplMotion] | None = None) -> dict[str, Any]:
+                physics_motions: Sequence[SmplMotion] | None = None, world_to_floor: np.ndarray | None = None,
+                floor_source: str | None = None) -> dict[str, Any]:
     """Write the per-bout exports (see the module docstring) into ``out_dir``; returns the ``export.json`` dict.
 
     ``joints``: per-person COCO17 tracks (the triangulation); ``motions``: per-person SMPL motion or None;
     ``smpl_source``: what the motion is (``"fit"``, ``"ground_truth"``), recorded in every file;
-    ``physics_motions``: the physics stage's motion in the SMPL layout (:func:`~.motion.smpl_motions_from_physics`).
+    ``physics_motions``: the physics stage's motion in the SMPL layout (:func:`~.motion.smpl_motions_from_physics`);
+    ``world_to_floor``: (4, 4) the bout's world -> floor frame (the physics stage's ``floor_frame``), put in every
+    USD stage as ``/Bout/Floor`` and in ``export.json``, None where the floor is not known; ``floor_source`` where
+    it came from (the ground json's ``source``).
     """
     if not joints and not motions:
         raise StageError("nothing to export: no 3D joints and no SMPL motion", bout=bout)
@@ -129,7 +135,8 @@ def export_bout(out_dir: str | os.PathLike[str], *, bout: str, camset: str, fps_
             if not these:
                 continue
             usd_name = f"{bout}_{camset}{suffix}.{settings.usd_format}"
-            write_bout_usd(tmp / usd_name, these, body, rig, fps_hz=fps_hz, metadata={**info, "smpl_source": source})
+            write_bout_usd(tmp / usd_name, these, body, rig, fps_hz=fps_hz, metadata={**info, "smpl_source": source},
+                           world_to_floor=world_to_floor, floor_source=floor_source)
             files["usd"].append(usd_name)
             for motion in these:
                 name = f"person{motion.person_id}{suffix}_poses.npz"
@@ -138,7 +145,9 @@ def export_bout(out_dir: str | os.PathLike[str], *, bout: str, camset: str, fps_
                 name = f"person{motion.person_id}{suffix}_smpl24.trc"
                 trc(tmp / name, smpl24_joints(body, motion), motion.frame, SMPL24)
                 files["trc"].append(name)
+        floor = (None if world_to_floor is None else
+                 {"world_to_floor": np.asarray(world_to_floor, dtype=float).tolist(), "source": floor_source})
         summary = {**info, "settings": asdict(settings), "files": files,
-                   "world_frame": "metres, Z up", "trc_frame": f"{settings.trc_up_axis} up"}
+                   "world_frame": "metres, Z up", "trc_frame": f"{settings.trc_up_axis} up", "floor": floor}
         Path(tmp / "export.json").write_text(json.dumps(summary, indent=1), encoding="utf-8")
     return summary

@@ -12,6 +12,14 @@ bout frame (time code = bout frame index). Layout::
                                  translations (bone offsets; root = rest pelvis + transl), scales 1
         Body                     Mesh: the shaped rest mesh, SMPL skinning weights via UsdSkel.BindingAPI
     /Bout/Cameras/<name>         Camera: pinhole from K and image size (distortion kept as ringcap:distortion)
+    /Bout/Floor                  Xform placing the floor frame (z up, the floor at z = 0) in the bout's world, when
+                                 the floor is known (the ground stage's, as the physics stage used it);
+                                 ringcap:worldToFloor (Matrix4d, USD's row-vector convention: p_world * M =
+                                 p_floor) its inverse, customData ringcap:floor_source
+        Plane                    Plane (axis Z) at z = 0 of the floor frame, covering where the people are
+
+The stage's upAxis is Z and metersPerUnit 1 as the calibration's world is; where that world's z is not "up" (a
+calibration tilted or with its origin off the floor), /Bout/Floor says where the floor and its up are.
 
 The skeleton's joint transforms reproduce the body model's posed joints exactly (float32 storage, ~1e-6 m).
 The skinned mesh is SMPL's linear blend skinning without pose-corrective blend shapes (the shipped body has none;
@@ -157,12 +165,51 @@ def _define_camera(stage: Usd.Stage, path: Sdf.Path, camera: Camera) -> None:
     prim.CreateAttribute("ringcap:imageSize", Sdf.ValueTypeNames.Int2, custom=True).Set(Gf.Vec2i(w, h))
 
 
+FLOOR_MARGIN_M = 1.5  # the floor plane reaches this far beyond the people's pelvis positions, m
+
+
+def floor_extent(motions: Sequence[SmplMotion], body: BodyModelData, world_to_floor: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Where the people are on the floor: ((2,) centre, (2,) size) m in the floor frame's x, y, of the rectangle
+    around every pelvis position, widened by :data:`FLOOR_MARGIN_M` on each side."""
+    pelvis = np.concatenate([m.transl + rest_joints(body, m.betas)[0] for m in motions])  # (N, 3) world m
+    xy = (pelvis @ world_to_floor[:3, :3].T + world_to_floor[:3, 3])[:, :2]
+    low, high = xy.min(axis=0) - FLOOR_MARGIN_M, xy.max(axis=0) + FLOOR_MARGIN_M
+    return (low + high) / 2.0, high - low
+
+
+def _define_floor(stage: Usd.Stage, path: Sdf.Path, world_to_floor: np.ndarray, motions: Sequence[SmplMotion],
+                  body: BodyModelData, source: str | None) -> None:
+    floor = UsdGeom.Xform.Define(stage, path)
+    floor_to_world = np.linalg.inv(world_to_floor)
+    floor.AddTransformOp().Set(Gf.Matrix4d(floor_to_world.T.tolist()))  # USD: row vectors, translation last row
+    prim = floor.GetPrim()
+    prim.CreateAttribute("ringcap:worldToFloor", Sdf.ValueTypeNames.Matrix4d, custom=True).Set(
+        Gf.Matrix4d(world_to_floor.T.tolist()))
+    if source:
+        prim.SetCustomDataByKey("ringcap:floor_source", source)
+    centre, size = floor_extent(motions, body, world_to_floor)
+    plane = UsdGeom.Plane.Define(stage, path.AppendChild("Plane"))
+    plane.CreateAxisAttr(UsdGeom.Tokens.z)
+    plane.CreateWidthAttr(float(size[0]))
+    plane.CreateLengthAttr(float(size[1]))
+    plane.CreateDoubleSidedAttr(True)
+    half = Gf.Vec3f(float(size[0] / 2), float(size[1] / 2), 0.0)
+    plane.CreateExtentAttr(Vt.Vec3fArray([-half, half]))
+    plane.AddTranslateOp().Set(Gf.Vec3d(float(centre[0]), float(centre[1]), 0.0))
+    plane.CreateDisplayColorPrimvar(UsdGeom.Tokens.constant).Set(Vt.Vec3fArray([Gf.Vec3f(0.6, 0.6, 0.6)]))
+
+
 def build_bout_stage(motions: Sequence[SmplMotion], body: BodyModelData, rig: Rig | None, *, fps_hz: float,
-                     metadata: Mapping[str, Any] | None = None) -> Usd.Stage:
-    """SMPL motions of one bout (+ its cameras) -> an in-memory USD stage (layout in the module docstring).
+                     metadata: Mapping[str, Any] | None = None, world_to_floor: np.ndarray | None = None,
+                     floor_source: str | None = None) -> Usd.Stage:
+    """SMPL motions of one bout (+ its cameras, + its floor) -> an in-memory USD stage (layout in the module
+    docstring).
 
     ``metadata`` (JSON-like scalars/strings: bout, camset, source, ringcap version) goes to the root layer's
-    customLayerData and ``/Bout``'s customData under ``ringcap:``.
+    customLayerData and ``/Bout``'s customData under ``ringcap:``. ``world_to_floor`` (4, 4) the rigid transform
+    of the bout's world to its floor frame (column-vector convention, as the ground json and the physics table's
+    ``floor_frame``), None when the floor is not known; ``floor_source`` where it came from.
     """
     if not motions:
         raise StageError("no person to export to USD")
@@ -189,13 +236,26 @@ def build_bout_stage(motions: Sequence[SmplMotion], body: BodyModelData, rig: Ri
         UsdGeom.Scope.Define(stage, "/Bout/Cameras")
         for camera in rig:
             _define_camera(stage, Sdf.Path(f"/Bout/Cameras/{Tf.MakeValidIdentifier(camera.name)}"), camera)
+    if world_to_floor is not None:
+        _define_floor(stage, Sdf.Path("/Bout/Floor"), _rigid(world_to_floor), motions, body, floor_source)
     return stage
 
 
+def _rigid(matrix: np.ndarray) -> np.ndarray:
+    """A (4, 4) rigid transform as float64, or a StageError saying why it is not one."""
+    m = np.asarray(matrix, dtype=np.float64)
+    if m.shape != (4, 4) or not np.allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-6) \
+            or np.linalg.det(m[:3, :3]) < 0 or not np.allclose(m[3], [0.0, 0.0, 0.0, 1.0]):
+        raise StageError(f"the floor transform is not a rigid 4x4 transform: {m.tolist()}")
+    return m
+
+
 def write_bout_usd(path: str | os.PathLike[str], motions: Sequence[SmplMotion], body: BodyModelData,
-                   rig: Rig | None, *, fps_hz: float, metadata: Mapping[str, Any] | None = None) -> None:
+                   rig: Rig | None, *, fps_hz: float, metadata: Mapping[str, Any] | None = None,
+                   world_to_floor: np.ndarray | None = None, floor_source: str | None = None) -> None:
     """Write :func:`build_bout_stage`'s stage to ``path`` atomically (``.usd``/``.usdc`` binary, ``.usda`` text)."""
-    stage = build_bout_stage(motions, body, rig, fps_hz=fps_hz, metadata=metadata)
+    stage = build_bout_stage(motions, body, rig, fps_hz=fps_hz, metadata=metadata, world_to_floor=world_to_floor,
+                             floor_source=floor_source)
     with atomic_path(path) as tmp:
         if not stage.GetRootLayer().Export(os.fspath(tmp)):
             raise StageError(f"USD could not write {os.fspath(path)!r}")

@@ -61,16 +61,25 @@ def loss_reg_shape(betas: torch.Tensor) -> torch.Tensor:
     return (betas * betas).sum()
 
 
-def loss_smooth(full_pose: torch.Tensor, vertices: torch.Tensor, vertex_scale: float = 1.0) -> torch.Tensor:
+def loss_smooth(full_pose: torch.Tensor, vertices: torch.Tensor, vertex_scale: float = 1.0,
+                root_rotation: torch.Tensor | None = None) -> torch.Tensor:
     """L_smooth = sum_t ||theta^t - theta^(t-1)||^2 + ||M^t - M^(t-1)||^2.
 
-    full_pose (P, T, 24, 3) rad (global_orient and body pose); vertices (P, T, V', 3) m, a subset of the mesh whose
-    summed squared displacement is multiplied by ``vertex_scale`` (V / V' to stand for the whole mesh) -> scalar
-    (sum over persons of the sum over frame pairs divided by T).
+    full_pose (P, T, J, 3) rad (global_orient and body pose, J = 24; or the body pose alone, J = 23, with
+    ``root_rotation``); vertices (P, T, V', 3) m, a subset of the mesh whose summed squared displacement is
+    multiplied by ``vertex_scale`` (V / V' to stand for the whole mesh); root_rotation (P, T, 3, 3) the root's
+    rotation matrices, whose change counts as 1/2 ||R^t - R^(t-1)||_F^2 = 2 (1 - cos angle) ~ angle^2: the same
+    for small steps as the axis-angle difference, but the same whatever world frame the root turns in (the
+    difference of two world axis-angle vectors is not) -> scalar (sum over persons of the sum over frame pairs
+    divided by T).
     """
     d_pose = full_pose[:, 1:] - full_pose[:, :-1]
     d_vert = vertices[:, 1:] - vertices[:, :-1]
-    return ((d_pose * d_pose).sum() + vertex_scale * (d_vert * d_vert).sum()) / full_pose.shape[1]
+    total = (d_pose * d_pose).sum() + vertex_scale * (d_vert * d_vert).sum()
+    if root_rotation is not None:
+        d_root = root_rotation[:, 1:] - root_rotation[:, :-1]
+        total = total + 0.5 * (d_root * d_root).sum()
+    return total / full_pose.shape[1]
 
 
 def loss_gmm(prior: GaussianMixturePrior, body_pose: torch.Tensor) -> torch.Tensor:

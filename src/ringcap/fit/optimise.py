@@ -12,7 +12,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
+from scipy.spatial.transform import Rotation
 
+from ringcap.body.lbs import axis_angle_to_matrix
 from ringcap.fit.losses import (loss_2d, loss_3d, loss_gmm, loss_reg_pose, loss_reg_shape, loss_smooth,
                                 loss_vposer)
 from ringcap.fit.model import FitBody
@@ -62,14 +64,20 @@ def objective_terms(body: FitBody, priors: Priors, data: dict[str, torch.Tensor]
     """The weighted terms w1 L2D, w2 L3D, w3 Lreg (pose, shape), w4 Lsmooth, w5 LGMM, w6 LVPoser of one window,
     each a scalar, by the names of :data:`TERMS` (a term whose weight is 0 in this stage is left out).
 
-    ``data``/``params`` hold the tensors of :class:`WindowData`/:class:`WindowParams` by field name.
+    ``data``/``params`` hold the tensors of :class:`WindowData`/:class:`WindowParams` by field name; the root may
+    come as ``root_rotation`` (P, T, 3, 3) matrices instead of ``global_orient`` (what :func:`fit_window` passes).
     ``smooth`` False drops L_smooth (windows of frames that are not consecutive, e.g. the shape pass).
     """
-    betas, go, bp, tr = params["betas"], params["global_orient"], params["body_pose"], params["transl"]
-    p, t = go.shape[:2]
-    out = body.model(betas.repeat_interleave(t, dim=0), go.reshape(p * t, 3), bp.reshape(p * t, 23, 3),
-                     tr.reshape(p * t, 3))
-    coco = out.coco17.reshape(p, t, 17, 3)
+    betas, bp, tr = params["betas"], params["body_pose"], params["transl"]
+    p, t = bp.shape[:2]
+    root = params["root_rotation"] if "root_rotation" in params else axis_angle_to_matrix(params["global_orient"])
+    # The body posed with the root at rest, then turned about its rest pelvis (which no body pose moves) and
+    # translated: the model's own result, with the root as a matrix.
+    out = body.model(betas.repeat_interleave(t, dim=0), torch.zeros_like(tr.reshape(p * t, 3)),
+                     bp.reshape(p * t, 23, 3), torch.zeros_like(tr.reshape(p * t, 3)))
+    pelvis = out.joints[:, :1].reshape(p, t, 1, 3)
+    place = lambda x: pelvis + (x.reshape(p, t, -1, 3) - pelvis) @ root.transpose(-1, -2) + tr[:, :, None]  # noqa: E731
+    coco = place(out.coco17)
     terms = {"data_3d": weights.data_3d * loss_3d(coco, data["target_3d"], data["confidence_3d"])}
     w2d = weights.data_2d * stage.data_2d_scale
     if w2d > 0 and data["projections"].shape[0] > 0:
@@ -84,9 +92,8 @@ def objective_terms(body: FitBody, priors: Priors, data: dict[str, torch.Tensor]
         terms["vposer"] = prior * weights.vposer * loss_vposer(priors.vposer, bp)
     w_smooth = weights.smooth * stage.smooth_scale
     if smooth and w_smooth > 0 and t > 1:
-        full_pose = torch.cat([go[:, :, None], bp], dim=2)
-        vertices = out.vertices[:, : body.n_smooth].reshape(p, t, body.n_smooth, 3)
-        terms["smooth"] = w_smooth * loss_smooth(full_pose, vertices, body.vertex_scale)
+        vertices = place(out.vertices[:, : body.n_smooth])
+        terms["smooth"] = w_smooth * loss_smooth(bp, vertices, body.vertex_scale, root_rotation=root)
     return terms
 
 
@@ -104,7 +111,7 @@ def _person_terms(body: FitBody, priors: Priors, data: dict[str, torch.Tensor], 
     the GMM term counted above the mixture's lowest possible value.
 
     The data and prior terms are sums over persons, so a person's terms are those of the window cut to him."""
-    n_p = params["global_orient"].shape[0]
+    n_p = params["body_pose"].shape[0]
     out = np.zeros((n_p, len(TERMS)))
     with torch.no_grad():
         for i in range(n_p):
@@ -138,8 +145,18 @@ def _scales(body: FitBody, settings: FitSettings, n_betas: int, dtype: torch.dty
 
 
 def _groups(params: dict[str, torch.Tensor]) -> dict[str, list[torch.Tensor]]:
-    return {"global": [params["global_orient"], params["transl"]], "body_pose": [params["body_pose"]],
+    return {"global": [params["root_turn"], params["pelvis_shift"]], "body_pose": [params["body_pose"]],
             "betas": [params["betas"]]}
+
+
+def nearest_representative(rotvec: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """(..., 3) axis-angle -> the same rotations, each as the vector (angle or angle - 2 pi about its axis) nearer
+    ``reference`` (..., 3), so that the fitted root stays continuous with its start."""
+    theta = np.linalg.norm(rotvec, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        alt = np.where(theta > 1e-9, rotvec * (1.0 - 2.0 * np.pi / theta), rotvec)
+    nearer = np.linalg.norm(alt - reference, axis=-1) < np.linalg.norm(rotvec - reference, axis=-1)
+    return np.where(nearer[..., None], alt, rotvec)
 
 
 def fit_window(body: FitBody, priors: Priors, window: WindowData, init: WindowParams, settings: FitSettings,
@@ -152,11 +169,27 @@ def fit_window(body: FitBody, priors: Priors, window: WindowData, init: WindowPa
     as_t = lambda a: torch.as_tensor(np.asarray(a), dtype=dtype)  # noqa: E731
     data = {name: as_t(getattr(window, name)) for name in
             ("target_3d", "confidence_3d", "observed_2d", "confidence_2d", "projections", "pixel_scale")}
-    names = ("betas", "global_orient", "body_pose", "transl")
-    # The optimiser's variables are the parameters in the preconditioner's units (x = u * scale).
+    # The optimiser's variables are the parameters in the preconditioner's units (x = u * scale). The root is
+    # optimised in the body's own axes at its start: it turns from the start (R = R_start exp(turn)) and its
+    # pelvis moves from the start by R_start shift (SMPL's translation is the pelvis' world position less its
+    # rest position, which beta moves). Every variable is then the same number whatever world frame the
+    # calibration uses, and so is every gradient: LBFGS takes the same steps (torch's LBFGS sizes its first step
+    # by the gradient's L1 norm, which a rotated world gradient changes) and the fit moves with the world.
     scale = _scales(body, settings, init.betas.shape[-1], dtype)
-    unit = {name: (as_t(getattr(init, name)) / scale[name]).requires_grad_(False) for name in names}
-    physical = lambda: {name: unit[name] * scale[name] for name in names}  # noqa: E731
+    rest_pelvis = lambda betas: body.model.rest_joints(betas)[:, None, 0]  # noqa: E731  (P, 1, 3) m
+    unit = {name: (as_t(getattr(init, name)) / scale[name]).requires_grad_(False) for name in ("betas", "body_pose")}
+    root_start = axis_angle_to_matrix(as_t(init.global_orient))  # (P, T, 3, 3)
+    with torch.no_grad():
+        pelvis_start = as_t(init.transl) + rest_pelvis(as_t(init.betas))  # (P, T, 3) m
+    unit["root_turn"] = torch.zeros(init.global_orient.shape, dtype=dtype)
+    unit["pelvis_shift"] = torch.zeros(init.transl.shape, dtype=dtype)
+
+    def physical() -> dict[str, torch.Tensor]:
+        betas = unit["betas"] * scale["betas"]
+        shift = (root_start @ (unit["pelvis_shift"] * scale["transl"])[..., None])[..., 0]
+        return {"betas": betas, "body_pose": unit["body_pose"] * scale["body_pose"],
+                "transl": pelvis_start + shift - rest_pelvis(betas),
+                "root_rotation": root_start @ axis_angle_to_matrix(unit["root_turn"] * scale["global_orient"])}
     vposer = priors.vposer
     if next(vposer.parameters()).dtype != dtype:  # a copy: the caller's module keeps its dtype
         vposer = copy.deepcopy(vposer).to(dtype)
@@ -185,4 +218,7 @@ def fit_window(body: FitBody, priors: Priors, window: WindowData, init: WindowPa
                                                 settings, smooth)
     with torch.no_grad():
         result = {name: x.detach().numpy().astype(np.float64) for name, x in physical().items()}
+    root = result.pop("root_rotation")
+    rotvec = Rotation.from_matrix(root.reshape(-1, 3, 3)).as_rotvec().reshape(root.shape[:-1])
+    result["global_orient"] = nearest_representative(rotvec, np.asarray(init.global_orient, dtype=np.float64))
     return WindowParams(**result, stage_terms=stage_terms)

@@ -5,21 +5,27 @@ the triangulation's frame grid -> shape pass: the staged schedule on ``shape_fra
 person, without L_smooth, gives beta (shared over the bout) -> pose pass: windows of ``chunk_frames`` frames that
 overlap by ``overlap_frames``, each initialised from the triangulated torso (root) and the previous window, fitted
 with beta held, cross-faded over the overlap -> joints from the body model. Memory is bounded by the window.
+
+World frame: the fit computes in the rig's frame (:func:`rig_frame`) and maps its result back, and nothing in it
+assumes the world's z is up or the floor at z = 0 (the root is optimised in the body's own axes, see
+:func:`ringcap.fit.optimise.fit_window`): a calibration moved to another world frame gives the same fit, moved.
 """
 
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 
 import numpy as np
 import torch
+from scipy.spatial.transform import Rotation
 
 from ringcap.associate.result import Association
-from ringcap.body import BodyModelData
-from ringcap.cameras import Rig
+from ringcap.body import BodyModelData, rest_joints
+from ringcap.cameras import Camera, Rig
 from ringcap.errors import StageError
-from ringcap.fit.model import FitBody, initial_body_pose, initial_root, reduced_body
-from ringcap.fit.optimise import WindowData, WindowParams, fit_window
+from ringcap.fit.model import FitBody, continuous_rotvec, initial_body_pose, initial_root, reduced_body
+from ringcap.fit.optimise import WindowData, WindowParams, fit_window, nearest_representative
 from ringcap.fit.priors import Priors
 from ringcap.fit.result import SMPLFit
 from ringcap.fit.settings import FitSettings
@@ -136,15 +142,22 @@ def windows(n_frames: int, chunk: int, overlap: int) -> list[tuple[int, int]]:
 
 
 def _blend_into(full: WindowParams, part: WindowParams, start: int, overlap: int) -> None:
-    """Write ``part`` (frames start..) into ``full``, cross-fading linearly over its first ``overlap`` frames."""
+    """Write ``part`` (frames start..) into ``full``, cross-fading linearly over its first ``overlap`` frames.
+
+    The root orientation is cross-faded along the rotation from the old to the new one (the same fade in any world
+    frame; a linear fade of world axis-angle vectors is not), the body pose and translation linearly."""
     n = part.global_orient.shape[1]
     ramp = np.ones(n)
     if overlap > 0:
         ramp[:overlap] = np.arange(1, overlap + 1) / (overlap + 1)
-    for name in ("global_orient", "body_pose", "transl"):
+    for name in ("body_pose", "transl"):
         old, new = getattr(full, name)[:, start:start + n], getattr(part, name)
         w = ramp.reshape((1, n) + (1,) * (new.ndim - 2))
         old[...] = (1 - w) * old + w * new
+    old_root = full.global_orient[:, start:start + n]
+    a, b = Rotation.from_rotvec(old_root.reshape(-1, 3)), Rotation.from_rotvec(part.global_orient.reshape(-1, 3))
+    blended = a * Rotation.from_rotvec((a.inv() * b).as_rotvec() * np.tile(ramp, old_root.shape[0])[:, None])
+    old_root[...] = nearest_representative(blended.as_rotvec().reshape(old_root.shape), part.global_orient)
 
 
 def _forward_joints(fit_body: FitBody, params: WindowParams, chunk: int) -> tuple[np.ndarray, np.ndarray]:
@@ -162,6 +175,36 @@ def _forward_joints(fit_body: FitBody, params: WindowParams, chunk: int) -> tupl
             smpl24[:, start:stop] = out.joints.reshape(p, n, 24, 3).double().numpy()
             coco17[:, start:stop] = out.coco17.reshape(p, n, 17, 3).double().numpy()
     return smpl24, coco17
+
+
+def rig_frame(rig: Rig) -> tuple[np.ndarray, np.ndarray]:
+    """The frame the fit computes in: origin at the mean camera centre, axes the first camera's.
+
+    -> (rot (3, 3), origin (3,) m), x_rig = rot (x_world - origin). It moves with the calibration's world frame,
+    so the numbers the fit optimises (in float32 by default) are the same whatever world frame the calibration
+    uses: the fit's result is then the same, bit for bit up to the world's own rounding (in the world's own
+    coordinates float32 rounding differs with the frame, and LBFGS had turned that into up to 8 mm)."""
+    if len(rig) == 0:
+        return np.eye(3), np.zeros(3)
+    return rig.cameras[0].R.copy(), np.mean([cam.center for cam in rig], axis=0)
+
+
+def _rig_in_frame(rig: Rig, rot: np.ndarray, origin: np.ndarray) -> Rig:
+    """The cameras seen from the frame x' = rot (x - origin): x_cam = R x + t = (R rot^T) x' + (R origin + t)."""
+    return Rig(tuple(Camera(c.name, c.K, c.dist, c.R @ rot.T, c.R @ origin + c.t, c.image_size) for c in rig))
+
+
+def _params_to_world(body: BodyModelData, params: WindowParams, rot: np.ndarray, origin: np.ndarray
+                     ) -> WindowParams:
+    """Fitted parameters (P, T) in the frame x' = rot (x - origin) -> the world's: the root turned back, the
+    pelvis (SMPL's translation + the rest pelvis) moved back, the axis-angle kept continuous over frames."""
+    go, tr = np.empty_like(params.global_orient), np.empty_like(params.transl)
+    for p in range(params.betas.shape[0]):
+        pelvis = rest_joints(body, params.betas[p])[0]
+        local = Rotation.from_rotvec(params.global_orient[p])
+        go[p] = continuous_rotvec((Rotation.from_matrix(rot.T) * local).as_rotvec())
+        tr[p] = (params.transl[p] + pelvis) @ rot + origin - pelvis
+    return WindowParams(params.betas, go, params.body_pose, tr, params.stage_terms)
 
 
 def fit_bout(joints3d: Joints3D, keypoints: Keypoints2D, association: Association, rig: Rig, body: BodyModelData,
@@ -182,7 +225,9 @@ def fit_bout(joints3d: Joints3D, keypoints: Keypoints2D, association: Associatio
     n_betas = min(settings.num_betas, body.num_betas)
     rate = (fps_hz / settings.smooth_reference_fps) ** 2
     settings_at_rate = settings.at_frame_rate(rate)
-    data = _observations(joints3d, keypoints, association, rig, settings, bout)
+    frame_rot, frame_origin = rig_frame(rig)
+    local = replace(joints3d, points=(joints3d.points - frame_origin) @ frame_rot.T)
+    data = _observations(local, keypoints, association, _rig_in_frame(rig, frame_rot, frame_origin), settings, bout)
     n_p, n_t = data.target_3d.shape[:2]
     triangulated = np.moveaxis((joints3d.source == Source.TRIANGULATED).sum(-1), 0, 1)  # (P, T)
 
@@ -206,6 +251,7 @@ def fit_bout(joints3d: Joints3D, keypoints: Keypoints2D, association: Associatio
         for name, terms in part.stage_terms.items():  # per-frame means -> frame-weighted sums over windows
             pose_terms[name] = pose_terms.get(name, 0.0) + terms * (stop - start) / n_t
 
+    full = _params_to_world(body, full, frame_rot, frame_origin)
     smpl24, coco17 = _forward_joints(fit_body, full, settings.chunk_frames)
     present = np.moveaxis((joints3d.source != Source.MISSING).any(-1), 0, 1)  # (P, T)
     t_first = lambda a: np.where(present.reshape(present.shape + (1,) * (a.ndim - 2)), a, np.nan).swapaxes(0, 1)  # noqa: E731

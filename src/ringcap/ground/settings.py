@@ -29,6 +29,15 @@ class GroundSettings:
     preferred_views: the plane is fitted to feet triangulated from at least this many cameras when there are
         ``min_still_feet`` of them, else to all.
     seed: RANSAC random seed.
+    foot_keypoints: take the soles from the triangulated foot keypoints (heel, big and small toe) where the 2D
+        source carries them (imported OpenPose BODY_25 / BODY_25B); else, and without them, from the ankles. Off by
+        default: on the one real bout measured (Pose2Sim, OpenPose BODY_25B) the triangulated toe points sit on
+        top of the toes, 3-8 cm over the sole, and put the floor 77 mm high where the ankles put it 61 mm high.
+    foot_keypoint_height_m: height over the floor of a standing foot's lowest keypoint, m. 0: the toe tips and the
+        heel are annotated on the foot's outline, and the lowest of them is taken as touching the floor (not tuned
+        on any data; a detector that places them higher lifts the floor by as much).
+    max_foot_from_ankle_m: a foot keypoint farther than this from its ankle is not that foot's (a
+        mistriangulation, or the other foot's), m: beyond any adult foot's heel-to-ankle or toe-to-ankle distance.
     """
 
     ankle_height_m: float | None = None
@@ -44,18 +53,25 @@ class GroundSettings:
     sheet_disagreement_m: float = 0.2
     preferred_views: int = 3
     seed: int = 0
+    foot_keypoints: bool = False
+    foot_keypoint_height_m: float = 0.0
+    max_foot_from_ankle_m: float = 0.3
 
     def __post_init__(self) -> None:
         positive = {"still_speed_m_s": self.still_speed_m_s, "still_window_s": self.still_window_s,
                     "max_jump_m": self.max_jump_m,
                     "ransac_threshold_m": self.ransac_threshold_m, "min_extent_m": self.min_extent_m,
                     "inconsistent_foot_m": self.inconsistent_foot_m,
-                    "sheet_disagreement_m": self.sheet_disagreement_m}
+                    "sheet_disagreement_m": self.sheet_disagreement_m,
+                    "max_foot_from_ankle_m": self.max_foot_from_ankle_m}
         for key, value in positive.items():
             if not value > 0:
                 raise ConfigError(f"ground.{key} must be positive, got {value}")
         if self.ankle_height_m is not None and not 0 <= self.ankle_height_m < 0.5:
             raise ConfigError(f"ground.ankle_height_m must lie in [0, 0.5) m, got {self.ankle_height_m}")
+        if not 0 <= self.foot_keypoint_height_m < 0.2:
+            raise ConfigError(f"ground.foot_keypoint_height_m must lie in [0, 0.2) m, "
+                              f"got {self.foot_keypoint_height_m}")
         if self.min_still_feet < 3 or self.ransac_iterations < 1:
             raise ConfigError("ground.min_still_feet must be >= 3 and ground.ransac_iterations >= 1")
         if not 0 < self.max_up_angle_deg < 90:

@@ -1,9 +1,12 @@
 """The ground stage's door: :func:`estimate_ground` (triangulated joints, optional sheet floor -> :class:`Ground`).
 
 The floor is taken from the bout sheet when it gives one (``floor``: ``z=<m>`` or ``nx,ny,nz,d``), else estimated
-from the feet: per person and frame the sole under the lower ankle (the ankle keypoint less the person's ankle
-height, scaled from the body model's by leg length), kept where that foot stands still; RANSAC over planes whose
-normal lies near the people's mean spine direction, then least squares on the inliers (the tilt only when the
+from the feet: per person and frame the sole under the lower foot, kept where that foot stands still. The sole is
+the foot's lowest triangulated foot keypoint along the floor's normal (heel, big or small toe, on the foot's
+outline; less ``foot_keypoint_height_m``) where the 2D source carries them
+(:class:`ringcap.ground.feet3d.FootPoints`; ``sole_source`` "foot_keypoints"), else the ankle keypoint less the
+person's ankle height, scaled from the body model's by leg length ("ankle_minus_body_model"). RANSAC over planes
+whose normal lies near the people's mean spine direction, then least squares on the inliers (the tilt only when the
 standing feet spread far enough to show it, else the normal is "up" and only the height is fitted). A floor the
 feet cannot give (too few standing feet, a normal far from "up") is refused with the reason, never guessed.
 The floor frame (:attr:`Ground.world_to_floor`): z along the normal, the floor at z = 0, the origin under the
@@ -18,25 +21,30 @@ from typing import Any
 import numpy as np
 
 from ringcap.errors import StageError
-from ringcap.ground.feet import FootSamples, foot_samples, leg_length_m, pelvis, spine_up
+from ringcap.ground.feet import (ANKLES, FootSamples, foot_samples, leg_length_m, lowest_foot_points, pelvis,
+                                 spine_up)
+from ringcap.ground.feet3d import FootPoints
 from ringcap.ground.plane import angle_deg, fit_plane_lsq, floor_frame, ransac_plane
 from ringcap.ground.settings import GroundSettings
 
 KIND = "ground"
 WORLD_Z = np.array([0.0, 0.0, 1.0])
+SOLE_FROM_FEET = "foot_keypoints"  # the lowest triangulated heel / toe keypoint of the foot
+SOLE_FROM_ANKLE = "ankle_minus_body_model"  # the COCO ankle less the body model's ankle height
 
 
 @dataclass(frozen=True)
 class PersonFeet:
     """One person's feet against the floor: ``foot_height_median_mm`` (median signed height of the sole under the
-    lower ankle over the plane; standing feet when there are any, else every frame), ``still_feet`` and
-    ``foot_frames`` (samples), ``ankle_height_m`` used, ``consistent`` (within ``inconsistent_foot_m``)."""
+    lower foot over the plane; standing feet when there are any, else every frame), ``still_feet`` and
+    ``foot_frames`` (samples), ``ankle_height_m`` used (None where the soles came from the foot keypoints),
+    ``consistent`` (within ``inconsistent_foot_m``)."""
 
     person_id: int
     foot_height_median_mm: float | None
     still_feet: int
     foot_frames: int
-    ankle_height_m: float
+    ankle_height_m: float | None
     consistent: bool
 
 
@@ -48,7 +56,8 @@ class Ground:
     direction; inlier_fraction and residual_mm (RMS distance of the inliers, mm) of the standing feet against the
     plane (None when none were usable); tilt_deg: the normal against the calibration's +Z; normal_from: what the
     tilt came from (see :func:`_fit_feet`; "sheet" for a sheet floor); feet_check: the feet's own floor when the
-    sheet gave one.
+    sheet gave one; sole_source: what the soles of the feet came from (:data:`SOLE_FROM_FEET` or
+    :data:`SOLE_FROM_ANKLE`).
     """
 
     bout: str
@@ -66,6 +75,7 @@ class Ground:
     persons: tuple[PersonFeet, ...]
     warnings: tuple[str, ...] = ()
     feet_check: dict[str, Any] | None = field(default=None)
+    sole_source: str = SOLE_FROM_ANKLE
 
     @property
     def inconsistent_persons(self) -> list[int]:
@@ -79,7 +89,7 @@ class Ground:
             "world_to_floor": [[float(v) for v in row] for row in self.world_to_floor],
             "up": [float(v) for v in self.up], "tilt_deg": float(self.tilt_deg),
             "inlier_fraction": self.inlier_fraction, "residual_mm": self.residual_mm,
-            "normal_from": self.normal_from, "samples": self.samples,
+            "normal_from": self.normal_from, "sole_source": self.sole_source, "samples": self.samples,
             "persons": {str(p.person_id): {"foot_height_median_mm": p.foot_height_median_mm,
                                            "still_feet": p.still_feet, "foot_frames": p.foot_frames,
                                            "ankle_height_m": p.ankle_height_m, "consistent": p.consistent}
@@ -150,7 +160,7 @@ def _fit_feet(samples: FootSamples, up: np.ndarray, s: GroundSettings, where: st
 
 
 def _person_feet(samples: FootSamples, normal: np.ndarray, d: float, person_ids: np.ndarray,
-                 ankle_heights: np.ndarray, s: GroundSettings) -> tuple[PersonFeet, ...]:
+                 ankle_heights: np.ndarray | None, s: GroundSettings) -> tuple[PersonFeet, ...]:
     out = []
     height = samples.sole @ normal + d
     for p, pid in enumerate(person_ids):
@@ -159,23 +169,69 @@ def _person_feet(samples: FootSamples, normal: np.ndarray, d: float, person_ids:
         pick = still if still.any() else mine
         median = float(np.median(height[pick]) * 1000.0) if pick.any() else None
         consistent = median is None or abs(median) <= s.inconsistent_foot_m * 1000.0
-        out.append(PersonFeet(int(pid), median, int(still.sum()), int(mine.sum()), float(ankle_heights[p]),
-                              bool(consistent)))
+        out.append(PersonFeet(int(pid), median, int(still.sum()), int(mine.sum()),
+                              None if ankle_heights is None else float(ankle_heights[p]), bool(consistent)))
     return tuple(out)
+
+
+def _feet_samples(points: np.ndarray, usable: np.ndarray, views: np.ndarray, fps: float, along: np.ndarray,
+                  feet: FootPoints, s: GroundSettings) -> FootSamples:
+    """Standing-foot samples whose soles are the feet's lowest keypoints along ``along`` (3,) unit."""
+    soles = lowest_foot_points(feet.points, feet.views, points[:, :, list(ANKLES)], along, s.max_foot_from_ankle_m,
+                               s.foot_keypoint_height_m)
+    return foot_samples(points, usable, views, fps, along, np.zeros(points.shape[1]), s.still_speed_m_s,
+                        s.max_jump_m, s.still_window_s, soles=soles)
+
+
+def _sole_samples(points: np.ndarray, usable: np.ndarray, views: np.ndarray, fps: float, up: np.ndarray,
+                  ankle_heights: np.ndarray, feet: FootPoints | None, s: GroundSettings, where: str
+                  ) -> tuple[FootSamples, str, list[str]]:
+    """The standing-foot samples -> (samples, sole source, warnings): from the foot keypoints where ``feet`` holds
+    any (and ``s.foot_keypoints``) and they give ``s.min_still_feet`` standing samples, else from the ankles."""
+    def from_ankles() -> FootSamples:
+        return foot_samples(points, usable, views, fps, up, ankle_heights, s.still_speed_m_s, s.max_jump_m,
+                            s.still_window_s)
+
+    if feet is None or not s.foot_keypoints or not np.isfinite(feet.points).any():
+        return from_ankles(), SOLE_FROM_ANKLE, []
+    expected = points.shape[:2] + (6, 3)
+    if feet.points.shape != expected or feet.views.shape != expected[:3]:
+        raise ValueError(f"foot points {feet.points.shape} / views {feet.views.shape} do not match the joints' grid "
+                         f"{expected}")
+    samples = _feet_samples(points, usable, views, fps, up, feet, s)
+    if samples.still.sum() >= s.min_still_feet:
+        return samples, SOLE_FROM_FEET, []
+    return from_ankles(), SOLE_FROM_ANKLE, [
+        f"{where}: only {int(samples.still.sum())} standing feet have triangulated foot keypoints (need "
+        f"{s.min_still_feet}): the soles are the ankles less the body model's ankle height"]
+
+
+def _refit_along_floor(points: np.ndarray, usable: np.ndarray, views: np.ndarray, fps: float, up: np.ndarray,
+                       feet: FootPoints, plane: _Plane, s: GroundSettings, where: str
+                       ) -> tuple[FootSamples, _Plane] | None:
+    """The foot keypoints' samples taken again with "lowest" along the fitted floor's normal instead of the people's
+    mean spine (a leaning spine is no floor normal, and a foot's keypoints spread 0.2 m along the foot, so the
+    spine's lean picks the toe or the heel), and the floor fitted to them; None where that refit fails."""
+    samples = _feet_samples(points, usable, views, fps, plane.normal, feet, s)
+    try:
+        return samples, _fit_feet(samples, up, s, where)
+    except StageError:
+        return None
 
 
 def estimate_ground(points: np.ndarray, usable: np.ndarray, views: np.ndarray, person_ids: np.ndarray, fps: float,
                     settings: GroundSettings, ankle_reference: tuple[float, float],
-                    sheet_floor: tuple[np.ndarray, float] | None = None, bout: str = "", camset: str = ""
-                    ) -> Ground:
+                    sheet_floor: tuple[np.ndarray, float] | None = None, bout: str = "", camset: str = "",
+                    feet: FootPoints | None = None) -> Ground:
     """The floor of one bout x camera set.
 
     points (T, P, 17, 3) m COCO-17 joints in the calibration's world (NaN missing); usable (T, P, 17) bool joints
     to trust; views (T, P, 17) cameras per joint; person_ids (P,); fps Hz; ankle_reference (ankle height m, leg
     length m) of the body model (:func:`ringcap.ground.feet.body_foot_reference`; ``settings.ankle_height_m``
     replaces the height); sheet_floor (unit normal (3,), d m) from the sheet, which wins over the feet (they are
-    then only checked against it). Raises :class:`StageError` naming the bout and camera set when no floor can be
-    found.
+    then only checked against it); feet: the triangulated foot keypoints on the same (T, P) grid, whose lowest point
+    per foot is the sole where they give enough standing feet (else, and without them, the ankle less the ankle
+    height). Raises :class:`StageError` naming the bout and camera set when no floor can be found.
     """
     where = f"camera set {camset!r}"
     points = np.asarray(points, dtype=np.float64)
@@ -185,13 +241,17 @@ def estimate_ground(points: np.ndarray, usable: np.ndarray, views: np.ndarray, p
     ref_height = settings.ankle_height_m if settings.ankle_height_m is not None else ankle_reference[0]
     legs = [leg_length_m(points, p) for p in range(points.shape[1])]
     ankle_heights = np.array([ref_height * (leg / ankle_reference[1]) if leg else ref_height for leg in legs])
-    samples = foot_samples(points, usable, views, fps, up, ankle_heights, settings.still_speed_m_s,
-                           settings.max_jump_m, settings.still_window_s)
-    warnings: list[str] = []
+    samples, sole_source, sole_warnings = _sole_samples(points, usable, views, fps, up, ankle_heights, feet,
+                                                        settings, f"bout {bout!r}, {where}")
+    warnings: list[str] = list(sole_warnings)
     feet_plane: _Plane | None = None
     feet_error = ""
     try:
         feet_plane = _fit_feet(samples, up, settings, where)
+        if sole_source == SOLE_FROM_FEET and feet is not None:
+            refit = _refit_along_floor(points, usable, views, fps, up, feet, feet_plane, settings, where)
+            if refit is not None:
+                samples, feet_plane = refit
     except StageError as exc:
         if sheet_floor is None:
             raise StageError(str(exc), bout=bout) from None
@@ -228,7 +288,8 @@ def estimate_ground(points: np.ndarray, usable: np.ndarray, views: np.ndarray, p
     if tilt_deg > 90.0:
         warnings.append(f"bout {bout!r}, {where}: the calibration's z axis points down (the floor's up is "
                         f"{tilt_deg:.1f} deg from +Z); the floor frame turns it up")
-    persons = _person_feet(samples, normal, d, np.asarray(person_ids), ankle_heights, settings)
+    persons = _person_feet(samples, normal, d, np.asarray(person_ids),
+                           ankle_heights if sole_source == SOLE_FROM_ANKLE else None, settings)
     for p in persons:
         if not p.consistent:
             warnings.append(f"bout {bout!r}, {where}: person {p.person_id}'s feet sit a median "
@@ -236,4 +297,4 @@ def estimate_ground(points: np.ndarray, usable: np.ndarray, views: np.ndarray, p
                             f"{settings.inconsistent_foot_m * 1000:.0f} mm): inconsistent with it")
     return Ground(bout, camset, source, normal, d, floor_frame(normal, d, centre), up,
                   float(inliers.mean()) if len(still) else None, residual, tilt_deg, fitted, int(len(still)),
-                  persons, tuple(warnings), feet_check)
+                  persons, tuple(warnings), feet_check, sole_source)

@@ -6,7 +6,10 @@ same count. ``layout="auto"`` decides per directory from the geometry: in BODY_2
 the nose (index 0); in BODY_25B they are the ankles, far from it, and indices 1/2 are the eyes.
 
 Everything is mapped to COCO17 (:data:`ringcap.joints.COCO17`). Missing joints (OpenPose writes ``0, 0, 0``; COCO
-writes visibility 0) become NaN pixels with confidence 0.
+writes visibility 0) become NaN pixels with confidence 0. The feet that BODY_25 and BODY_25B carry beyond COCO17
+(big toe, small toe, heel per foot, at indices 19-24 in both) are kept apart, row for row, as a
+:class:`ringcap.io.feet2d.Feet2D` in :data:`ringcap.io.tables.FOOT6` order (:func:`read_openpose_dir_with_feet`,
+:func:`import_camera_keypoints_with_feet`); sources without feet (COCO-18, COCO-17) give all-missing feet.
 
 Track ids: OpenPose's ``person_id`` is -1 (or ``[-1]``) unless a tracker filled it. A directory's ids are trusted
 only if every id is non-negative and unique within its frame; otherwise every row gets track_id -1 ("unknown") and
@@ -26,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from ringcap.errors import ConfigError, StageError
+from ringcap.io.feet2d import Feet2D
 from ringcap.io.keypoints2d import N_JOINTS, Keypoints2D, boxes_from_keypoints
 
 # OpenPose index of each COCO17 joint.
@@ -40,6 +44,9 @@ COCO18_TO_COCO17: tuple[int, ...] = (0, 15, 14, 17, 16, 5, 2, 6, 3, 7, 4, 11, 8,
 BODY25B_TO_COCO17: tuple[int, ...] = tuple(range(17))
 OPENPOSE_LAYOUTS: dict[str, tuple[int, tuple[int, ...]]] = {
     "BODY_25": (25, BODY25_TO_COCO17), "BODY_25B": (25, BODY25B_TO_COCO17), "COCO_18": (18, COCO18_TO_COCO17)}
+# OpenPose index of each foot keypoint (ringcap.io.tables.FOOT6: left big toe, small toe, heel, then right), for
+# the layouts that have feet: BODY_25 and BODY_25B both put LBigToe LSmallToe LHeel RBigToe RSmallToe RHeel at 19-24.
+OPENPOSE_FEET: dict[str, tuple[int, ...]] = {"BODY_25": (19, 20, 21, 22, 23, 24), "BODY_25B": (19, 20, 21, 22, 23, 24)}
 
 _LAST_NUMBER = re.compile(r"(\d+)(?!.*\d)")
 
@@ -82,7 +89,8 @@ def _person_id(value: Any) -> int:
 
 
 def _to_coco17(kps: np.ndarray, mapping: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """(D, K, 3) source (x, y, c) -> ((D, 17, 2) px with NaN where missing, (D, 17) confidence)."""
+    """(D, K, 3) source (x, y, c) -> ((D, J, 2) px with NaN where missing, (D, J) confidence) of the J = len(mapping)
+    source keypoints ``mapping`` (COCO17's, or the feet's)."""
     sel = kps[:, list(mapping), :]
     conf = np.clip(sel[..., 2], 0.0, 1.0)
     missing = (conf <= 0) | ~np.isfinite(sel[..., :2]).all(axis=-1)
@@ -107,7 +115,15 @@ def detect_25_layout(kps: np.ndarray) -> str:
 
 
 def read_openpose_dir(directory: str | os.PathLike[str], camera: str, layout: str = "auto") -> Keypoints2D:
-    """Read every ``*.json`` of an OpenPose output directory of one camera -> :class:`Keypoints2D` (COCO17).
+    """Read every ``*.json`` of an OpenPose output directory of one camera -> :class:`Keypoints2D` (COCO17); see
+    :func:`read_openpose_dir_with_feet`."""
+    return read_openpose_dir_with_feet(directory, camera, layout)[0]
+
+
+def read_openpose_dir_with_feet(directory: str | os.PathLike[str], camera: str, layout: str = "auto"
+                                ) -> tuple[Keypoints2D, Feet2D]:
+    """Read every ``*.json`` of an OpenPose output directory of one camera -> (:class:`Keypoints2D` (COCO17), its
+    :class:`Feet2D`, row for row: the layout's foot keypoints, all missing for COCO_18).
 
     ``layout``: ``"auto"`` (18 keypoints -> COCO_18; 25 -> BODY_25 or BODY_25B by :func:`detect_25_layout`), or
     one of ``"BODY_25"``, ``"BODY_25B"``, ``"COCO_18"``. The frame index is the file name's numeric suffix. Raises
@@ -153,15 +169,19 @@ def read_openpose_dir(directory: str | os.PathLike[str], camera: str, layout: st
             kps.append(trip)
             person_ids.append(_person_id(person.get("person_id", -1)))
     if count is None:
-        return Keypoints2D.empty()
+        return Keypoints2D.empty(), Feet2D.missing_for(Keypoints2D.empty())
     raw = np.stack(kps)
     if layout == "auto":
         layout = "COCO_18" if count == 18 else detect_25_layout(raw)
     frame_arr = np.asarray(frames, dtype=np.int64)
     ids = np.asarray(person_ids, dtype=np.int64)
     xy, conf = _to_coco17(raw, OPENPOSE_LAYOUTS[layout][1])
-    return Keypoints2D(frame=frame_arr, camera=np.full(len(frames), camera), track_id=_trusted_ids(frame_arr, ids),
-                       xy=xy, confidence=conf, box=boxes_from_keypoints(xy, conf))
+    kp = Keypoints2D(frame=frame_arr, camera=np.full(len(frames), camera), track_id=_trusted_ids(frame_arr, ids),
+                     xy=xy, confidence=conf, box=boxes_from_keypoints(xy, conf))
+    if layout not in OPENPOSE_FEET:
+        return kp, Feet2D.missing_for(kp)
+    foot_xy, foot_conf = _to_coco17(raw, OPENPOSE_FEET[layout])
+    return kp, Feet2D(kp.frame, kp.camera, kp.track_id, foot_xy, foot_conf)
 
 
 def _trusted_ids(frame: np.ndarray, ids: np.ndarray) -> np.ndarray:
@@ -252,10 +272,21 @@ def import_camera_keypoints(source: str | os.PathLike[str], fmt: str, camera: st
 
     ``fmt`` is the sheet's ``keypoints_format``: ``openpose`` (a directory of per-frame JSON) or ``coco17``.
     """
+    return import_camera_keypoints_with_feet(source, fmt, camera, frame_offset)[0]
+
+
+def import_camera_keypoints_with_feet(source: str | os.PathLike[str], fmt: str, camera: str,
+                                      frame_offset: int = 0) -> tuple[Keypoints2D, Feet2D]:
+    """:func:`import_camera_keypoints` and the foot keypoints of the same rows (all missing for ``coco17`` and
+    OpenPose COCO_18, which have none)."""
     if fmt == "openpose":
-        kp = read_openpose_dir(source, camera)
+        kp, feet = read_openpose_dir_with_feet(source, camera)
     elif fmt == "coco17":
         kp = read_coco_keypoints_json(source, camera)
+        feet = Feet2D.missing_for(kp)
     else:
         raise ConfigError(f"camera {camera!r}: unknown keypoints format {fmt!r} (openpose or coco17)")
-    return dataclasses.replace(kp, frame=kp.frame + int(frame_offset)) if frame_offset else kp
+    if frame_offset:
+        kp = dataclasses.replace(kp, frame=kp.frame + int(frame_offset))
+        feet = dataclasses.replace(feet, frame=feet.frame + int(frame_offset))
+    return kp, feet

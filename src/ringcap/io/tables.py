@@ -54,6 +54,7 @@ METADATA_DOC: dict[str, str] = {
     "units": "unit of each dimensional column (mapping column -> unit; ground truth: one string)",
     "config_hash": "16 hex digits: hash of the settings of the stage that wrote the table",
     "joint_names": "joint order of the per-joint columns (COCO17 or SMPL24)",
+    "foot_names": "order of the per-foot-keypoint columns (feet2d: big toe, small toe, heel; left then right)",
     "source_codes": "meaning of the joints3d source codes (missing 0, triangulated 1, spline 2, ekf 3)",
     "image_coordinates": "\"distorted\": pixel coordinates as in the video (apply the calibration to undistort)",
     "source": "where the 2D evidence came from (\"imported\", \"ground_truth+noise\", a detector)",
@@ -116,6 +117,15 @@ KEYPOINTS2D_SCHEMA = pa.schema([
     ("frame", pa.int32()), ("camera", _CAMERA_TYPE), ("track_id", pa.int32()),
     _coco("x_px", pa.float32()), _coco("y_px", pa.float32()), _coco("confidence", pa.float32()),
     *[(name, pa.float32()) for name in BOX_COLUMNS],
+])
+
+# Foot keypoints of imported 2D sources that carry them (OpenPose BODY_25 / BODY_25B), in this order
+# (ringcap.io.feet2d.Feet2D.to_table): one row per row of the camera's keypoints2d table.
+FOOT6: tuple[str, ...] = ("left_big_toe", "left_small_toe", "left_heel", "right_big_toe", "right_small_toe",
+                          "right_heel")
+FEET2D_SCHEMA = pa.schema([
+    ("frame", pa.int32()), ("camera", _CAMERA_TYPE), ("track_id", pa.int32()),
+    *[(name, pa.list_(pa.float32(), len(FOOT6))) for name in ("x_px", "y_px", "confidence")],
 ])
 
 # The association stage's table (ringcap.associate.result.Association.to_table).
@@ -184,6 +194,16 @@ TABLES: dict[str, TableSpec] = {spec.kind: spec for spec in (
                                  "behind another person)"), **_BOX},
         STAGE_METADATA + ("joint_names", "image_coordinates", "source"), {"joint_names": list(COCO17)},
         reader="ringcap.io.keypoints2d:read_keypoints2d"),
+    TableSpec(
+        "feet2d", "2D foot keypoints (imported 2D source; stage file, not in the dataset)",
+        "one camera: row i is row i of the camera's keypoints2d file", FEET2D_SCHEMA,
+        {"frame": _FRAME, "camera": _CAMERA, "track_id": ColumnDoc("", "the keypoints2d row's track id"),
+         "x_px": ColumnDoc("px", "distorted image x of each foot keypoint (foot_names); NaN where missing or where "
+                           "the source has no feet (COCO-17, OpenPose COCO-18)"),
+         "y_px": ColumnDoc("px", "distorted image y of each foot keypoint; NaN where missing"),
+         "confidence": ColumnDoc("0..1", "detector confidence of each foot keypoint; 0 where missing")},
+        BASE_METADATA + ("bout", "camera", "fps", "config_hash", "foot_names", "image_coordinates", "source"),
+        {"foot_names": list(FOOT6)}, reader="ringcap.io.feet2d:read_feet2d", in_dataset=False),
     TableSpec(
         "tracks", "per-camera person tracks (video 2D source; stage file, not in the dataset)", "one camera",
         TRACKS_SCHEMA,

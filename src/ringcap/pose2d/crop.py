@@ -50,37 +50,51 @@ def warp_crops(frame_bgr: np.ndarray, affines: np.ndarray, input_hw: tuple[int, 
     return crops
 
 
-# Value v of colour c -> (v - mean) / std of that colour: one float32 table of 256 entries per RGB channel.
-_NORMALIZED_RGB = tuple(((np.arange(256, dtype=np.float32) - IMAGENET_MEAN_RGB[c]) / IMAGENET_STD_RGB[c]
-                         ).astype(np.float32).reshape(1, 256) for c in range(3))
+# A normalisation as lookup tables: per output channel, the frame's (BGR) plane it reads and a float32 table of 256
+# entries, value v -> (v - mean) / std.
+NormTables = tuple[tuple[int, np.ndarray], ...]
 
 
-def _normalize_into(crop_bgr: np.ndarray, out_chw: np.ndarray) -> None:
-    """(H, W, 3) uint8 BGR -> ``out_chw`` (3, H, W) float32 RGB, ImageNet-normalised, in place.
+def normalization_tables(mean: tuple[float, ...] | np.ndarray = tuple(IMAGENET_MEAN_RGB),
+                         std: tuple[float, ...] | np.ndarray = tuple(IMAGENET_STD_RGB), channel_order: str = "rgb"
+                         ) -> NormTables:
+    """Lookup tables for ``(v - mean[c]) / std[c]`` with ``mean``/``std`` (0..255 scale) in ``channel_order``
+    ("rgb": output channel 0 is the frame's red plane; "bgr": its blue one)."""
+    plane = (2, 1, 0) if channel_order == "rgb" else (0, 1, 2)
+    return tuple((plane[c], ((np.arange(256, dtype=np.float32) - np.float32(mean[c])) / np.float32(std[c])
+                             ).astype(np.float32).reshape(1, 256)) for c in range(3))
+
+
+IMAGENET_RGB_TABLES = normalization_tables()
+
+
+def _normalize_into(crop_bgr: np.ndarray, out_chw: np.ndarray, tables: NormTables = IMAGENET_RGB_TABLES) -> None:
+    """(H, W, 3) uint8 BGR -> ``out_chw`` (3, H, W) float32 normalised by ``tables``, in place.
 
     ``cv2.split`` makes the three planes contiguous and ``cv2.LUT`` writes each normalised plane straight into its
     output plane: no strided HWC -> CHW copy (measured: 2x faster, crop included, than a 3-channel LUT followed by
     a transposing copy, and about 3x faster than ``cv2.dnn.blobFromImages``)."""
     planes = cv2.split(crop_bgr)
-    for c in range(3):
+    for c, (source, table) in enumerate(tables):
         target = out_chw[c]
-        result = cv2.LUT(planes[2 - c], _NORMALIZED_RGB[c], dst=target)
+        result = cv2.LUT(planes[source], table, dst=target)
         if result.ctypes.data != target.ctypes.data:  # OpenCV allocated instead of writing in place
             target[...] = result
 
 
-def normalize_crops(crops_bgr: np.ndarray) -> np.ndarray:
-    """(N, H, W, 3) uint8 BGR -> (N, 3, H, W) float32 RGB, ImageNet-normalised (mmpose's data preprocessor)."""
+def normalize_crops(crops_bgr: np.ndarray, tables: NormTables = IMAGENET_RGB_TABLES) -> np.ndarray:
+    """(N, H, W, 3) uint8 BGR -> (N, 3, H, W) float32 normalised (default: RGB, ImageNet mean/std: mmpose's data
+    preprocessor)."""
     n, h, w = crops_bgr.shape[:3]
     out = np.empty((n, 3, h, w), np.float32)
     for i in range(n):
-        _normalize_into(crops_bgr[i], out[i])
+        _normalize_into(crops_bgr[i], out[i], tables)
     return out
 
 
 def normalized_crops(frame_bgr: np.ndarray, affines: np.ndarray, input_hw: tuple[int, int],
-                     out: np.ndarray | None = None) -> np.ndarray:
-    """(h, w, 3) uint8 BGR, (N, 2, 3) affines -> (N, 3, H, W) float32 RGB normalised crops: :func:`warp_crops`
+                     out: np.ndarray | None = None, tables: NormTables = IMAGENET_RGB_TABLES) -> np.ndarray:
+    """(h, w, 3) uint8 BGR, (N, 2, 3) affines -> (N, 3, H, W) float32 normalised crops: :func:`warp_crops`
     then :func:`normalize_crops`, one crop at a time through a reused buffer (written into ``out`` when given)."""
     H, W = input_hw
     blob = out if out is not None else np.empty((len(affines), 3, H, W), np.float32)
@@ -88,7 +102,7 @@ def normalized_crops(frame_bgr: np.ndarray, affines: np.ndarray, input_hw: tuple
     for i, A in enumerate(affines):
         cv2.warpAffine(frame_bgr, A, (W, H), dst=crop, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
                        borderValue=(0, 0, 0))
-        _normalize_into(crop, blob[i])
+        _normalize_into(crop, blob[i], tables)
     return blob
 
 

@@ -41,45 +41,44 @@ def _gaussian_kernel(size: int) -> np.ndarray:
     return g / g.sum()
 
 
-def _reflect101(i: np.ndarray, n: int) -> np.ndarray:
-    """Indices reflected into [0, n) without repeating the edge (OpenCV's BORDER_REFLECT_101)."""
-    period = 2 * (n - 1)
-    i = np.mod(i, period) if n > 1 else np.zeros_like(i)
-    return np.where(i >= n, period - i, i)
-
-
 def refine_dark(locs: np.ndarray, heatmaps: np.ndarray, blur_kernel: int = 11) -> np.ndarray:
     """DARK: Gaussian-blur each map, take logs, one Newton step of the 2D Taylor expansion at the maximum.
 
-    Only the 3x3 neighbourhood of each maximum is needed, so the blur is evaluated there alone (on a patch with
-    reflect-101 borders, as ``cv2.GaussianBlur``); mmpose's rescaling of the blurred map to the original maximum
-    is a constant under the logarithm and is left out.
+    As mmpose's ``refine_keypoints_dark`` (``tests/test_model_families.py`` holds it as the reference): the blur
+    sees zeros beyond the map's edges, logs of values floored at 1e-10, central differences with a spacing of two
+    px for the second derivatives, and maxima within 2 px of an edge are not refined. Only the 5x5 neighbourhood
+    of each maximum is needed, so the blur is evaluated there alone; mmpose's rescaling of the blurred map to the
+    original maximum is a constant under the logarithm and is left out. One deviation: a Newton step beyond a
+    pixel (the log-map not locally Gaussian) is not taken.
     """
     n, k, h, w = heatmaps.shape
     r = blur_kernel // 2
-    pad = r + 1
+    pad = r + 2
     maps = heatmaps.reshape(n * k, h, w)
     offsets = np.arange(-pad, pad + 1)
-    rows = _reflect101(locs[..., 1].reshape(-1).astype(np.int64)[:, None] + offsets, h)[:, :, None]
-    cols = _reflect101(locs[..., 0].reshape(-1).astype(np.int64)[:, None] + offsets, w)[:, None, :]
-    patches = maps[np.arange(n * k)[:, None, None], rows, cols].astype(np.float64)  # (NK, 2 pad + 1, 2 pad + 1)
+    x = locs[..., 0].reshape(-1).astype(np.int64)
+    y = locs[..., 1].reshape(-1).astype(np.int64)
+    rows = (y[:, None] + offsets)[:, :, None]
+    cols = (x[:, None] + offsets)[:, None, :]
+    inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+    patches = np.where(inside, maps[np.arange(n * k)[:, None, None], np.clip(rows, 0, h - 1),
+                                    np.clip(cols, 0, w - 1)], 0.0).astype(np.float64)  # (NK, 2 pad + 1) ** 2
     g = _gaussian_kernel(blur_kernel)
-    G = np.zeros((3, 2 * pad + 1))
-    for i in range(3):
+    G = np.zeros((5, 2 * pad + 1))
+    for i in range(5):
         G[i, i:i + blur_kernel] = g
-    logs = np.log(np.clip(np.einsum("ia,nab,jb->nij", G, patches, G), 1e-3, 50.0))  # (NK, 3, 3), centre [1, 1]
-    c = logs[:, 1, 1]
-    gx = 0.5 * (logs[:, 1, 2] - logs[:, 1, 0])
-    gy = 0.5 * (logs[:, 2, 1] - logs[:, 0, 1])
-    dxx = logs[:, 1, 2] - 2 * c + logs[:, 1, 0]
-    dyy = logs[:, 2, 1] - 2 * c + logs[:, 0, 1]
-    dxy = 0.25 * (logs[:, 2, 2] - logs[:, 2, 0] - logs[:, 0, 2] + logs[:, 0, 0])
+    L = np.log(np.maximum(np.einsum("ia,nab,jb->nij", G, patches, G), 1e-10))  # (NK, 5, 5), centre [2, 2]
+    c = L[:, 2, 2]
+    gx = 0.5 * (L[:, 2, 3] - L[:, 2, 1])
+    gy = 0.5 * (L[:, 3, 2] - L[:, 1, 2])
+    dxx = 0.25 * (L[:, 2, 4] - 2 * c + L[:, 2, 0])
+    dyy = 0.25 * (L[:, 4, 2] - 2 * c + L[:, 0, 2])
+    dxy = 0.25 * (L[:, 3, 3] - L[:, 1, 3] - L[:, 3, 1] + L[:, 1, 1])
     det = dxx * dyy - dxy ** 2
-    ok = np.abs(det) > 1e-9
+    ok = (np.abs(det) > 1e-12) & (x > 1) & (x < w - 2) & (y > 1) & (y < h - 2)
     safe = np.where(ok, det, 1.0)
     step_x = np.where(ok, -(dyy * gx - dxy * gy) / safe, 0.0)
     step_y = np.where(ok, -(dxx * gy - dxy * gx) / safe, 0.0)
-    # A Newton step beyond a pixel means the log-map is not locally Gaussian: keep the integer maximum.
     big = (np.abs(step_x) > 1.0) | (np.abs(step_y) > 1.0)
     step = np.stack([np.where(big, 0, step_x), np.where(big, 0, step_y)], axis=-1)
     return locs + step.reshape(n, k, 2)

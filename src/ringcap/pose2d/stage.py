@@ -163,3 +163,42 @@ def pose_metrics(kp: Keypoints2D, gt_keypoints: pa.Table | None, camera: str, fr
     out["matched_fraction"] = float(np.isfinite(pred[evaluable]).all(axis=-1).any(axis=-1).mean()) \
         if evaluable.any() else float("nan")
     return out
+
+
+def reference_metrics(kp: Keypoints2D, reference: Keypoints2D, min_confidence: float = 0.3, min_keypoints: int = 4
+                      ) -> dict[str, Any]:
+    """The 2D source against another one of the same camera (a bout's imported keypoints, both on the bout
+    timeline): a user's cross-check of a new detector and pose model where there is no ground truth.
+
+    A reference person is a row with at least ``min_keypoints`` keypoints of confidence > ``min_confidence``; his
+    box is their extent. Per frame the reference boxes are matched one to one (Hungarian on IoU) to the tracked
+    boxes -> ``reference_recall50``, the share of reference persons with a box at IoU >= 0.5;
+    ``reference_pck10``, the share of their confident keypoints within 0.1 x their box diagonal of the matched
+    row's keypoints (a missed person's keypoints count as misses); ``reference_persons``, their count. The
+    reference is taken as it is: a person it holds that is not in the video (or a wrong one) lowers both."""
+    conf = reference.confidence > min_confidence
+    persons = np.flatnonzero(conf.sum(axis=1) >= min_keypoints)
+    out: dict[str, Any] = {"reference_persons": int(len(persons))}
+    if not len(persons):
+        return {**out, "reference_recall50": float("nan"), "reference_pck10": float("nan")}
+    xy = np.where(conf[..., None], reference.xy, np.nan)
+    ref_box = np.concatenate([np.nanmin(xy, axis=1), np.nanmax(xy, axis=1)], axis=1)  # (N, 4), NaN off persons
+    matched = np.zeros(len(reference), bool)
+    hits = np.zeros(reference.confidence.shape, bool)
+    pred_xy = kp.predicted_xy
+    for f in np.unique(reference.frame[persons]):
+        ri = persons[reference.frame[persons] == f]
+        pi = np.flatnonzero(kp.frame == f)
+        if not len(pi):
+            continue
+        iou = box_iou(ref_box[ri].astype(np.float64), kp.box[pi].astype(np.float64))
+        for r, c in zip(*linear_sum_assignment(-iou)):
+            if iou[r, c] >= 0.5:
+                row = ri[r]
+                matched[row] = True
+                diagonal = float(np.hypot(*(ref_box[row, 2:] - ref_box[row, :2])))
+                dist = np.linalg.norm(pred_xy[pi[c]] - reference.xy[row], axis=-1)
+                hits[row] = conf[row] & (dist <= 0.1 * diagonal)  # NaN (no prediction) compares False
+    out["reference_recall50"] = float(matched[persons].mean())
+    out["reference_pck10"] = float(hits[persons].sum() / conf[persons].sum())
+    return out

@@ -15,8 +15,12 @@ what :func:`triangulate_weighted` computes, for a whole batch at once:
 Work runs in chunks of a few thousand points so the temporaries stay in cache.
 
 Conditioning: each P is scaled so that ‖P3[:3]‖ = 1 (the canonical ``K [R | t]`` form, so rows are in pixel units
-and Eq. 1's weights are exactly μ_j), then all by one common factor; the world frame is not moved, so the result is
-the literal Eq. 1 solution. Pixel coordinates must be undistorted (ideal pinhole).
+and Eq. 1's weights are exactly μ_j), then all by one common factor. Frame: the homogeneous solution minimises
+‖A X‖ over ‖X‖ = 1, and ‖(x, 1)‖ depends on where the origin is (a rotation about it keeps it, a translation does
+not): solved in the calibration's own world, the same 2D gave points up to 94 mm apart in two world frames of one
+rig (noisy 2D at 160x120 px). Eq. 1 is therefore solved with the origin at the rig's centre (the mean of the
+camera centres, which moves with the world) and translated back: the literal Eq. 1 solution in that frame, the same
+points whatever world frame the calibration uses. Pixel coordinates must be undistorted (ideal pinhole).
 """
 
 from __future__ import annotations
@@ -70,6 +74,22 @@ def _camera_basis(Pc: np.ndarray) -> np.ndarray:
     g2 = -(outer(p2, p3) + outer(p3, p2))
     g3 = outer(p3, p3)
     return np.stack([g[:, _IU[0], _IU[1]] for g in (g0, g1, g2, g3)], axis=1)
+
+
+def rig_centre(P: np.ndarray) -> np.ndarray:
+    """(C, 3, 4) projection matrices -> (3,) the mean of the camera centres (world m), the origin Eq. 1 is solved
+    about (see the module docstring)."""
+    P = np.asarray(P, dtype=np.float64)
+    return -np.linalg.solve(P[:, :, :3], P[:, :, 3:])[..., 0].mean(axis=0)
+
+
+def centred_projections(P: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """(C, 3, 4), (3,) m -> (C, 3, 4) the same cameras in a world whose origin is at ``centre``
+    (P [x + centre; 1] = P' [x; 1])."""
+    P = np.asarray(P, dtype=np.float64)
+    out = P.copy()
+    out[:, :, 3] = P[:, :, 3] + P[:, :, :3] @ centre
+    return out
 
 
 def _scaled_basis(P: np.ndarray) -> np.ndarray:
@@ -169,6 +189,8 @@ def _solve_eigh(m: np.ndarray) -> np.ndarray:
 def triangulate_weighted(P: np.ndarray, xy: np.ndarray, weight: np.ndarray | None = None) -> np.ndarray:
     """Eq. 1 for a batch: P (C, 3, 4), xy (..., C, 2) undistorted px, weight μ (..., C) -> points (..., 3) m.
 
+    Solved about the rig's centre (:func:`rig_centre`), so the points move with the calibration's world frame.
+
     NaN pixels and zero/NaN weights drop their view; points with fewer than two valid views are NaN.
     ``weight=None`` weighs all views equally (plain DLT).
     """
@@ -182,7 +204,8 @@ def triangulate_weighted(P: np.ndarray, xy: np.ndarray, weight: np.ndarray | Non
         w2 = np.ones(xy2.shape[:-1])
     else:
         w2 = np.broadcast_to(np.asarray(weight, dtype=np.float64), lead + (n_cams,)).reshape(-1, n_cams)
-    basis = _scaled_basis(P)
+    centre = rig_centre(P)
+    basis = _scaled_basis(centred_projections(P, centre))
     out = np.empty((len(xy2), 3))
     for start in range(0, len(xy2), _CHUNK):  # chunks keep the ~100 temporaries in cache
         sl = slice(start, start + _CHUNK)
@@ -193,7 +216,7 @@ def triangulate_weighted(P: np.ndarray, xy: np.ndarray, weight: np.ndarray | Non
         if todo.any():
             points[todo] = _solve_eigh(mt[:, todo].T)
         points[n_valid < MIN_VIEWS] = np.nan
-        out[sl] = points
+        out[sl] = points + centre
     return out.reshape(lead + (3,))
 
 
