@@ -178,7 +178,12 @@ def _forward_joints(fit_body: FitBody, params: WindowParams, chunk: int) -> tupl
 
 
 def rig_frame(rig: Rig) -> tuple[np.ndarray, np.ndarray]:
-    """The frame the fit computes in: origin at the mean camera centre, axes the first camera's.
+    """The frame the fit computes in: origin at the mean camera centre, z the cameras' mean image "up" (upright to
+    within their mean tilt: capture cameras stand upright), x the first camera's view levelled.
+
+    Upright matters: in the first camera's own axes (z along its view) the Pose2Sim bystander seen by two cameras
+    was fitted 89 mm from his triangulation, in this frame 62 mm (the man 22.5 / 22.0 mm): the fit's
+    initialisation and priors still do best near upright, so the frame is upright and derived from the cameras.
 
     -> (rot (3, 3), origin (3,) m), x_rig = rot (x_world - origin). It moves with the calibration's world frame,
     so the numbers the fit optimises (in float32 by default) are the same whatever world frame the calibration
@@ -186,7 +191,14 @@ def rig_frame(rig: Rig) -> tuple[np.ndarray, np.ndarray]:
     coordinates float32 rounding differs with the frame, and LBFGS had turned that into up to 8 mm)."""
     if len(rig) == 0:
         return np.eye(3), np.zeros(3)
-    return rig.cameras[0].R.copy(), np.mean([cam.center for cam in rig], axis=0)
+    rotations = np.array([cam.R for cam in rig])
+    up = -rotations[:, 1].mean(axis=0)  # the cameras' mean image "up" in the world
+    up = up / np.linalg.norm(up) if np.linalg.norm(up) > 1e-6 else -rotations[0, 1]
+    forward = rotations[0, 2] - (rotations[0, 2] @ up) * up  # the first camera's view, levelled
+    if np.linalg.norm(forward) < 1e-6:
+        forward = rotations[0, 0] - (rotations[0, 0] @ up) * up
+    forward = forward / np.linalg.norm(forward)
+    return np.stack([forward, np.cross(up, forward), up]), np.mean([cam.center for cam in rig], axis=0)
 
 
 def _rig_in_frame(rig: Rig, rot: np.ndarray, origin: np.ndarray) -> Rig:
