@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ringcap.detect.runtime import Dim, ModelIO
+from ringcap.detect.runtime import Dim, ModelIO, choose_family
 from ringcap.errors import StageError
 
 FAMILIES = ("yolox", "rtmdet", "yolov8")
@@ -99,13 +99,7 @@ def detect_family(io: ModelIO, family: str) -> str:
     """The family of a detector's graph: ``family`` checked against its outputs, or found from them for ``auto``.
 
     An unknown signature raises :class:`StageError` naming the file, its outputs and the layouts ringcap reads."""
-    candidates = FAMILIES if family == "auto" else (family,)
-    found = [f for f in candidates if fits(io, f)]
-    if not found:
-        wanted = "a known detector layout" if family == "auto" else f"the {family} layout"
-        raise StageError(f"detector {io.path!r} has outputs {io.describe_outputs()}: not {wanted}. ringcap reads "
-                         f"{LAYOUTS_READ} (set tracking.detector.family)")
-    return found[0]
+    return choose_family(io, family, FAMILIES, fits, "detector", "detector", "tracking.detector.family", LAYOUTS_READ)
 
 
 def yolox_candidates(pred: np.ndarray, person_class: int) -> tuple[np.ndarray, np.ndarray]:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import onnxruntime as ort
@@ -98,3 +98,17 @@ def model_io(session: ort.InferenceSession, path: str, role: str) -> ModelIO:
 def input_hw(session: ort.InferenceSession, default_hw: tuple[int, int]) -> tuple[int, int]:
     """(height, width) px of the session's image input (NCHW or NHWC) when static, else ``default_hw``."""
     return model_io(session, "", "model").input_hw(default_hw)
+
+
+def choose_family(io: ModelIO, family: str, families: Sequence[str], fits: Callable[[ModelIO, str], bool],
+                  role: str, kind: str, config_key: str, layouts_read: str) -> str:
+    """The family of a model's graph: ``family`` checked against its outputs by ``fits``, or the first of
+    ``families`` that fits for ``"auto"``. An unknown signature raises :class:`StageError` naming the ``role``'s
+    file, its outputs, the ``kind`` of layout wanted, the layouts ringcap reads and the config key of the family."""
+    candidates = tuple(families) if family == "auto" else (family,)
+    found = [f for f in candidates if fits(io, f)]
+    if not found:
+        wanted = f"a known {kind} layout" if family == "auto" else f"the {family} layout"
+        raise StageError(f"{role} {io.path!r} has outputs {io.describe_outputs()}: not {wanted}. ringcap reads "
+                         f"{layouts_read} (set {config_key})")
+    return found[0]

@@ -10,8 +10,7 @@ K is 17 (COCO), or 26 (Halpe) / 133 (COCO-WholeBody), whose first 17 keypoints a
 
 from __future__ import annotations
 
-from ringcap.detect.runtime import Dim, ModelIO
-from ringcap.errors import StageError
+from ringcap.detect.runtime import Dim, ModelIO, choose_family
 
 POSE_FAMILIES = ("heatmap", "simcc")
 KEYPOINT_COUNTS = (17, 26, 133)  # the first 17 of each are COCO-17
@@ -52,10 +51,4 @@ def pose_family(io: ModelIO, family: str) -> str:
     """The family of a pose model's graph: ``family`` checked against its outputs, or found from them (``auto``).
 
     An unknown signature raises :class:`StageError` naming the file, its outputs and the layouts ringcap reads."""
-    candidates = POSE_FAMILIES if family == "auto" else (family,)
-    found = [f for f in candidates if fits(io, f)]
-    if not found:
-        wanted = "a known pose layout" if family == "auto" else f"the {family} layout"
-        raise StageError(f"pose model {io.path!r} has outputs {io.describe_outputs()}: not {wanted}. ringcap reads "
-                         f"{LAYOUTS_READ} (set pose2d.family)")
-    return found[0]
+    return choose_family(io, family, POSE_FAMILIES, fits, "pose model", "pose", "pose2d.family", LAYOUTS_READ)
