@@ -155,6 +155,17 @@ def test_a_boxer_seen_by_two_cameras_is_named_not_averaged_away() -> None:
     assert "person #1" in verdict(findings)["reasons"][0]
 
 
+def test_physics_figures_are_judged_per_person_when_the_stage_reports_persons() -> None:
+    """The bystander's 320 mm floor correction must name him, not hide in the bout's mean (Pose2Sim, #15)."""
+    physics = {"reference_correction_mm": 160.0, "residual_force_pct_median": 10.0,
+               "per_person": {"0": {"reference_correction_mm": 8.0, "residual_force_pct_median": 9.0},
+                              "1": {"reference_correction_mm": 320.0, "residual_force_pct_median": 71.0}}}
+    findings = run_checks(demo_evidence(), {**DEMO_STAGES, "physics": physics})
+    named = {(f.check, f.subject, f.severity) for f in findings}
+    assert named == {("reference_correction_mm", "person #1", "fail"), ("residual_force_pct", "person #1", "fail")}
+    assert any("320 mm" in f.message and f.message.startswith("person #1") for f in findings)
+
+
 def test_verdict_lists_fails_before_warns() -> None:
     cams = {c: demo_camera(c) for c in CAMERAS}
     cams["cam01"] = demo_camera("cam01", track_segment_s=0.1)

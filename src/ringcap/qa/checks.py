@@ -192,13 +192,19 @@ def _median_share(values: np.ndarray) -> float | None:
 
 
 def _stage_metric_checks(c: _Collector, stages: Mapping[str, Any]) -> None:
+    """Physics' floor correction and residual force, judged per person where the stage reports persons (the
+    bout's figure would hide which boxer is off the floor), else on the bout's figure."""
     physics = stages.get("physics", {})
-    c.judge("reference_correction_mm", "physics", "bout", physics.get("reference_correction_mm"), False,
-            lambda v, lv: f"physics had to move the fit's joints by {v:.0f} mm on average to make it "
-                          f"floor-consistent (> {lv:g} mm): the fit is off the floor or through it")
-    c.judge("residual_force_pct", "physics", "bout", physics.get("residual_force_pct_median"), False,
-            lambda v, lv: f"median root residual force {v:.0f} % of body weight (> {lv:g} %): the motion is "
-                          f"held up by a force no boxer has")
+    per_person = physics.get("per_person") or {}
+    subjects = ([(f"person #{pid}", figures) for pid, figures in sorted(per_person.items(), key=lambda kv: int(kv[0]))]
+                if per_person else [("bout", physics)])
+    for who, figures in subjects:
+        c.judge("reference_correction_mm", "physics", who, figures.get("reference_correction_mm"), False,
+                lambda v, lv: f"physics had to move the fit's joints by {v:.0f} mm on average to make it "
+                              f"floor-consistent (> {lv:g} mm): the fit is off the floor or through it")
+        c.judge("residual_force_pct", "physics", who, figures.get("residual_force_pct_median"), False,
+                lambda v, lv: f"median root residual force {v:.0f} % of body weight (> {lv:g} %): the motion is "
+                              f"held up by a force no boxer has")
 
 
 def run_checks(evidence: BoutEvidence, stages: Mapping[str, Any], settings: CheckSettings = CheckSettings()
