@@ -17,6 +17,7 @@ from ringcap.physics.floor import (TOES, bend_leg, floor_consistent_qpos, floor_
                                   smooth_qpos)
 from ringcap.ground import floor_frame
 from ringcap.physics.frame import invert, move_points, sequence_in_frame
+from ringcap.physics.metrics import jitter_mm_s3
 from ringcap.physics.ilqr import CostExpansion, SolverState, Trajectory, ilqr_iteration, solve
 from ringcap.physics.mpc import build_reference
 from ringcap.physics.problem import PersonProblem, replace_outlier_knots
@@ -261,6 +262,52 @@ def test_cost_gradient_matches_finite_differences(body, bout, world_offsets):
     assert np.linalg.norm(grad - fd) <= 0.02 * np.linalg.norm(fd)
 
 
+def test_derivatives_are_reused_while_the_state_moved_little(body, bout):
+    tracking = TrackingSettings(derivative_skip=4, derivative_reuse_tolerance=0.02)
+    settings = PhysicsSettings(tracking=tracking)
+    full = build_bout_model(body, bout, settings)
+    ref = build_reference(full, bout, 5, 30)
+    block = build_humanoids(full.persons, settings.humanoid, mocap=[False, True])
+    problem = PersonProblem(block, 0, ref, tracking)
+    H = 12
+    window = lambda start: problem.set_window(start, {1: (ref.body_pos[1, start:], ref.body_quat[1, start:])})  # noqa
+    window(6)
+    assert problem.derivative_knots(H) == [0, 2, 6, 10, 11]  # steps 6, 8, 12, 16 (multiples of 4) and the last
+    ref_u = ref.ctrl[0, :][:, problem._ctrl_order]
+    x0 = problem.state_from(ref.qpos[0, 6], ref.qvel[0, 6])
+    traj = problem.rollout(x0, lambda t, x: ref_u[6 + t], H)
+    A, B = problem.derivatives(traj)
+    assert (problem.fd_computed, problem.fd_reused) == (5, 0)
+    A2, B2 = problem.derivatives(traj)  # the same states again: nothing recomputed, the same Jacobians
+    assert (problem.fd_computed, problem.fd_reused) == (5, 5)
+    np.testing.assert_array_equal(A2, A)
+    np.testing.assert_array_equal(B2, B)
+    # the knots between are interpolated linearly
+    np.testing.assert_allclose(A[4], 0.5 * (A[2] + A[6]))
+    # the next window (4 steps on) meets steps 12 and 16 again along the same trajectory: those are reused; its
+    # own start (step 10, not on the grid), step 20 and its last (step 21) are new
+    window(10)
+    assert 6 not in problem.linearizations and 12 in problem.linearizations  # behind the window: dropped
+    assert problem.derivative_knots(H) == [0, 2, 6, 10, 11]
+    shifted = problem.rollout(traj.X[4], lambda t, x: traj.U[4 + t] if t < H - 4 else ref_u[10 + t], H)
+    A_shifted, _ = problem.derivatives(shifted)
+    assert (problem.fd_computed, problem.fd_reused) == (8, 7)
+    np.testing.assert_array_equal(A_shifted[2], A[6])
+    # a hinge moved by twice the tolerance: every knot linearised afresh, and differently
+    moved = shifted.X.copy()
+    moved[:, problem.idx.qpos[10]] += 2 * tracking.derivative_reuse_tolerance
+    A_moved, _ = problem.derivatives(Trajectory(moved, shifted.U, shifted.cost, shifted.extras))
+    assert (problem.fd_computed, problem.fd_reused) == (13, 7)
+    assert not np.allclose(A_moved, A_shifted)
+    # without reuse: every derivative_skip knots from the window start, nothing kept
+    plain = PersonProblem(block, 0, ref, replace(tracking, derivative_reuse=False))
+    plain.set_window(10, {1: (ref.body_pos[1, 10:], ref.body_quat[1, 10:])})
+    assert plain.derivative_knots(H) == [0, 4, 8, 11]
+    plain.derivatives(shifted)
+    plain.derivatives(shifted)
+    assert (plain.fd_computed, plain.fd_reused) == (8, 0) and not plain.linearizations
+
+
 def test_track_bout_a_few_frames(body, bout):
     settings = PhysicsSettings(tracking=TrackingSettings(horizon_s=0.05, first_iterations=1, threads=1))
     fit = perturb(SmplSequence(bout.frames[:4], bout.person_ids, bout.betas, bout.global_orient[:, :4],
@@ -292,6 +339,34 @@ def test_track_bout_a_few_frames(body, bout):
     swapped = physics_metrics(result, model, fit, np.stack(gt_joints)[::-1])
     assert swapped["mpjpe_mm"] == pytest.approx(metrics["mpjpe_mm"]) and swapped["mpjpe_mm"] < 100.0
     assert swapped["kinematic_mpjpe_mm"] == pytest.approx(metrics["kinematic_mpjpe_mm"])
+    # acceleration error against a truth that is the simulation plus a known acceleration (2 m/s^2 along x for
+    # person 0, 3 m/s^2 along z for person 1): exactly those, in mm/s^2; the fit's against the same truth differs
+    t = np.arange(4) / 30.0
+    bend = np.zeros((2, 4, 24, 3))
+    bend[0, :, :, 0] = 0.5 * 2.0 * t[:, None] ** 2
+    bend[1, :, :, 2] = 0.5 * 3.0 * t[:, None] ** 2
+    accel = physics_metrics(result, model, fit, result.joints + bend)
+    assert accel["per_person"]["0"]["accel_error_mm_s2"] == pytest.approx(2000.0)
+    assert accel["per_person"]["1"]["accel_error_mm_s2"] == pytest.approx(3000.0)
+    assert accel["accel_error_mm_s2"] == pytest.approx(2500.0)
+    assert accel["kinematic_accel_error_mm_s2"] != pytest.approx(2500.0)
+    assert accel["truth_jitter_mm_s3"] == pytest.approx(jitter_mm_s3(result.joints, 30.0))  # a parabola has no jerk
+    for key in ("jitter_mm_s3", "kinematic_jitter_mm_s3"):
+        assert np.isfinite(metrics[key]) and np.isfinite(metrics["per_person"]["1"][key])
+
+
+def test_jitter_is_the_mean_jerk_of_the_present_frames():
+    t = np.arange(10) / 30.0
+    joints = np.zeros((2, 10, 24, 3))
+    joints[0, :, :, 1] = 0.4 * t[:, None] ** 3  # jerk 6 * 0.4 = 2.4 m/s^3
+    joints[1, :, :, 0] = 5.0 * t[:, None] ** 2 + 1.0  # constant acceleration: no jerk
+    assert jitter_mm_s3(joints, 30.0) == pytest.approx(1200.0)  # the mean of 2400 and 0
+    assert jitter_mm_s3(joints[:1], 30.0) == pytest.approx(2400.0)
+    joints[1, 5] = np.nan  # person 1 absent at frame 5: the 4 jerk samples spanning it do not count ...
+    joints[1, 6:, :, 0] += 0.01  # ... nor does a 1 cm jump behind the gap (each sample that sees it spans frame 5)
+    assert jitter_mm_s3(joints, 30.0) == pytest.approx(7 * 2400.0 / (7 + 3))
+    assert jitter_mm_s3(joints, 60.0) == pytest.approx(8.0 * 7 * 2400.0 / (7 + 3))  # jerk scales with fps^3
+    assert np.isnan(jitter_mm_s3(joints[:, :3], 30.0))  # no 4 frames: no jerk
 
 
 def test_sequence_from_table_orders_persons_and_frames(bout):

@@ -1,11 +1,14 @@
 """Benchmark: mocap frames tracked per second for K = 2 on a synthetic bout, with the time split and the metrics.
 
-    OMP_NUM_THREADS=1 .venv/bin/python tests/benchmarks/bench_physics.py [seconds] [seed] [perturb|fit]
+    OMP_NUM_THREADS=1 .venv/bin/python tests/benchmarks/bench_physics.py [seconds] [seed] [perturb|fit] [--baseline]
 
 The "kinematic fit" is either (``perturb``, the default) the synthetic ground truth perturbed by
 ``ringcap.physics.perturb`` (jitter, person 1 pushed 8 cm into person 0, everyone sunk 2 cm into the floor), or
 (``fit``) the real ``ringcap.fit.fit_bout`` on noisy synthetic 3D and 2D keypoints (bench_fit's inputs, 4 cameras;
 adds the fit's own time, about 7 s per bout-second). The time split is summed over the person threads.
+``--baseline`` tracks the same input a second time with :data:`BASELINE` (the tracker's settings before derivative
+reuse: Jacobians every ``derivative_skip`` knots from each window's start, none reused) and prints the frames/s
+ratio and the metrics side by side: on a shared machine only such same-run ratios compare.
 """
 
 import os
@@ -16,6 +19,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import json  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+
+from dataclasses import replace  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -37,7 +42,24 @@ def kinematic_fit(body, truth: SmplSequence, seconds: float, seed: int) -> SmplS
     return SmplSequence.from_table(fit.to_table())
 
 
-def main(seconds: float = 2.0, seed: int = 0, source: str = "perturb") -> None:
+BASELINE = {"derivative_reuse": False}  # tracking settings reproducing the tracker before derivative reuse
+COMPARED = ("mpjpe_mm", "kinematic_mpjpe_mm", "mpjpe_ref_mm", "penetration_max_mm", "floor_penetration_max_mm",
+            "falls", "lost_frames", "residual_force_pct_median", "residual_force_pct_max", "foot_skate_mm",
+            "accel_error_mm_s2", "kinematic_accel_error_mm_s2", "jitter_mm_s3", "kinematic_jitter_mm_s3")
+
+
+def track(body, fit: SmplSequence, gt_joints: np.ndarray, settings: PhysicsSettings
+          ) -> tuple[float, float, dict, dict]:
+    """Track ``fit`` -> (wall seconds, CPU seconds of this process, time split, metrics). On a loaded machine the
+    CPU seconds are the steadier figure (the wall time counts the waits for a core)."""
+    model = build_bout_model(body, fit, settings)
+    start, cpu = time.perf_counter(), time.process_time()
+    result = track_bout(model, fit, 30.0, settings)
+    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
+    return elapsed, cpu, result.timings_s, physics_metrics(result, model, fit, gt_joints)
+
+
+def main(seconds: float = 2.0, seed: int = 0, source: str = "perturb", baseline: bool = False) -> None:
     body = load_body_model()
     shapes, _ = make_boxers(body, 2, np.random.default_rng(seed))
     motion = generate_motion(shapes, seconds, 30.0, seed)
@@ -49,19 +71,31 @@ def main(seconds: float = 2.0, seed: int = 0, source: str = "perturb") -> None:
     fit = perturb(truth, np.random.default_rng(seed + 1)) if source == "perturb" else kinematic_fit(
         body, truth, seconds, seed)
     settings = PhysicsSettings()
-    model = build_bout_model(body, fit, settings)
-    start = time.perf_counter()
-    result = track_bout(model, fit, 30.0, settings)
-    elapsed = time.perf_counter() - start
-    metrics = physics_metrics(result, model, fit, gt_joints)
+    elapsed, cpu, timings, metrics = track(body, fit, gt_joints, settings)
     print(f"K=2, {motion.n_frames} frames ({seconds} s at 30 fps, input: {source}), {elapsed:.1f} s: "
-          f"{(motion.n_frames - 1) / elapsed:.2f} mocap frames/s, {elapsed / seconds:.1f} s per bout-second")
-    print("time split s:", json.dumps({k: round(v, 2) for k, v in result.timings_s.items()}))
+          f"{(motion.n_frames - 1) / elapsed:.2f} mocap frames/s, {elapsed / seconds:.1f} s per bout-second "
+          f"({cpu:.1f} CPU s)")
+    print("time split s:", json.dumps({k: round(v, 2) for k, v in timings.items()}))
     print(json.dumps({k: (round(v, 2) if isinstance(v, float) else v) for k, v in metrics.items()
                       if k != "timings_s"}, indent=1))
+    if baseline:
+        base = replace(settings, tracking=replace(settings.tracking, **BASELINE))
+        base_elapsed, base_cpu, base_timings, base_metrics = track(body, fit, gt_joints, base)
+        print(f"baseline {BASELINE}: {base_elapsed:.1f} s ({base_cpu:.1f} CPU s), "
+              f"{(motion.n_frames - 1) / base_elapsed:.2f} mocap frames/s; speed-up {base_elapsed / elapsed:.2f}x "
+              f"wall, {base_cpu / cpu:.2f}x CPU")
+        print("baseline time split s:", json.dumps({k: round(v, 2) for k, v in base_timings.items()}))
+        fmt = lambda v: f"{v:.2f}" if isinstance(v, float) else str(v)  # noqa: E731
+        print(f"{'metric':28s} {'baseline':>10s} {'now':>10s}")
+        for key in COMPARED:
+            if key in metrics:
+                print(f"{key:28s} {fmt(base_metrics[key]):>10s} {fmt(metrics[key]):>10s}")
 
 
 if __name__ == "__main__":
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # bench_fit, for the ``fit`` input
-    args = sys.argv[1:4]
-    main(*(float(a) if i == 0 else int(a) if i == 1 else a for i, a in enumerate(args)))
+    flags = [a for a in sys.argv[1:] if a.startswith("--")]
+    if set(flags) - {"--baseline"}:
+        sys.exit(f"unknown option(s) {sorted(set(flags) - {'--baseline'})}; usage: see the module docstring")
+    args = [a for a in sys.argv[1:] if not a.startswith("--")][:3]
+    main(*(float(a) if i == 0 else int(a) if i == 1 else a for i, a in enumerate(args)), baseline="--baseline" in flags)

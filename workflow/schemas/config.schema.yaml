@@ -26,6 +26,25 @@ properties:
       bout-second for two boxers); an empty list runs it nowhere. Names not in camera_sets are ignored.
     default:
     - all
+  segments:
+    type: object
+    additionalProperties: false
+    description: Long bouts are cut into time segments that the fit and the physics run as one job each, then
+      joined (ringcap.segments). A remainder shorter than half a segment (or than two overlaps) is merged into the
+      last segment, so a bout shorter than 1.5 segments is one segment.
+    default: {}
+    properties:
+      length_s:
+        type: number
+        exclusiveMinimum: 0
+        default: 20.0
+        description: Length of a segment (the frames it owns), s.
+      overlap_s:
+        type: number
+        minimum: 0
+        default: 2.0
+        description: Context each segment adds on either side of a seam, cross-faded with its neighbour's, s
+          (less than half of length_s).
   synthetic:
     type: object
     description: Bouts the `synth` rule generates into resources/synth/{bout}/ (the embedded demo), keyed by bout
@@ -43,14 +62,12 @@ properties:
           type: number
           exclusiveMinimum: 0
           default: 8.0
-          description: Bout length
-          s.: null
+          description: Bout length, s.
         fps:
           type: number
           exclusiveMinimum: 0
           default: 30
-          description: Frame rate
-          Hz.: null
+          description: Frame rate, Hz.
         n_cameras:
           type: integer
           minimum: 2
@@ -61,14 +78,25 @@ properties:
           type: integer
           minimum: 64
           default: 640
-          description: Image width
-          px.: null
+          description: Image width, px.
         height:
           type: integer
           minimum: 48
           default: 480
-          description: Image height
-          px.: null
+          description: Image height, px.
+        referee:
+          type: boolean
+          default: false
+          description: A referee in the ring (white shirt, dark trousers) who circles the boxers 1.6-2.4 m from
+            their midpoint and steps between them to break each clinch; person id after the boxers', ground truth
+            with role 'referee'. Opt-in (the tracker and association know no roles yet).
+        n_outside:
+          type: integer
+          minimum: 0
+          maximum: 8
+          default: 0
+          description: People standing or slowly walking on the hall floor 0.85-1.4 m outside the ropes (ground
+            truth role 'other'), count.
   ingest:
     type: object
     default: {}
@@ -1275,6 +1303,15 @@ properties:
             description: Transition derivatives (mjd_transitionFD) every this many knots, interpolated between, knots.
             type: integer
             default: 8
+          derivative_reuse:
+            description: Take the transition derivatives on the simulation steps that are multiples of derivative_skip and reuse them in later iterations and re-plans while the state there moved at most derivative_reuse_tolerance and the same contacts are active (false, the tracker before; every window then takes its own, every derivative_skip knots from its start).
+            type: boolean
+            default: true
+          derivative_reuse_tolerance:
+            description: Largest change of any position coordinate at a knot (m for the root translation, rad for the rest) for which its earlier transition derivatives are reused, m or rad.
+            type: number
+            minimum: 0
+            default: 0.05
           iterations:
             description: iLQR iterations per mocap frame (warm-started from the previous frame's plan).
             type: integer

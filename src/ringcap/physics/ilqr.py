@@ -16,6 +16,7 @@ from typing import Any, Callable, Protocol
 import numpy as np
 import scipy.linalg
 
+_potrf, _potrs = scipy.linalg.get_lapack_funcs(("potrf", "potrs"), dtype=np.float64)
 Policy = Callable[[int, np.ndarray], np.ndarray]
 
 LINE_SEARCH = (1.0, 0.5, 0.25, 0.1, 0.03)
@@ -108,29 +109,32 @@ def backward_pass(A: np.ndarray, B: np.ndarray, c: CostExpansion, mu: float) -> 
     K = np.zeros((horizon, nu, nx))
     vx, vxx = c.lx[horizon].copy(), c.lxx[horizon].copy()
     d1 = d2 = 0.0
-    eye = np.eye(nu)
+    reg = mu * np.eye(nu)
+    rhs = np.empty((nu, nx + 1))
     for t in range(horizon - 1, -1, -1):
         at, bt = A[t], B[t]
         vxx_a = vxx @ at
-        vxx_b = vxx @ bt
         qx = c.lx[t] + at.T @ vx
         qu = c.lu[t] + bt.T @ vx
         qxx = c.lxx[t] + at.T @ vxx_a
-        quu = c.luu[t] + bt.T @ vxx_b
+        quu = c.luu[t] + bt.T @ (vxx @ bt)
         qux = c.lux[t] + bt.T @ vxx_a
-        try:
-            chol = scipy.linalg.cho_factor(quu + mu * eye, check_finite=False)
-        except np.linalg.LinAlgError:
+        chol, info = _potrf(quu + reg, lower=False, clean=False, overwrite_a=True)
+        if info != 0:
             return None
-        sol = scipy.linalg.cho_solve(chol, np.column_stack([qu, qux]), check_finite=False)
-        if not np.isfinite(sol).all():  # a NaN in the expansion passes the unchecked factorisation
+        rhs[:, 0], rhs[:, 1:] = qu, qux
+        sol, info = _potrs(chol, rhs, lower=False)
+        if info != 0 or not np.isfinite(sol).all():  # a NaN in the expansion passes the unchecked factorisation
             return None
-        k[t], K[t] = -sol[:, 0], -sol[:, 1:]
-        vx = qx + K[t].T @ (quu @ k[t]) + K[t].T @ qu + qux.T @ k[t]
-        vxx = qxx + K[t].T @ quu @ K[t] + K[t].T @ qux + qux.T @ K[t]
+        kt, Kt = -sol[:, 0], -sol[:, 1:]
+        k[t], K[t] = kt, Kt
+        quu_k = quu @ kt
+        vx = qx + Kt.T @ (quu_k + qu) + qux.T @ kt
+        cross = Kt.T @ qux
+        vxx = qxx + Kt.T @ (quu @ Kt) + cross + cross.T
         vxx = 0.5 * (vxx + vxx.T)
-        d1 += float(k[t] @ qu)
-        d2 += float(0.5 * k[t] @ quu @ k[t])
+        d1 += float(kt @ qu)
+        d2 += float(0.5 * kt @ quu_k)
     return Gains(k, K), d1, d2
 
 

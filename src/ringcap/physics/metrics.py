@@ -11,7 +11,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from ringcap.eval import floor_penetration_mm, foot_skating_mm, interpenetration_depth_mm, mpjpe_mm, person_mapping
+from ringcap.eval import (accel_error_mm_s2, floor_penetration_mm, foot_skating_mm, interpenetration_depth_mm, mpjpe_mm,
+                          person_mapping)
 from ringcap.physics.frame import result_in_frame, sequence_in_frame
 from ringcap.physics.humanoid import HumanoidModel
 from ringcap.physics.mpc import PhysicsResult, body_segments
@@ -88,6 +89,24 @@ def per_frame_plausibility(result: PhysicsResult, model: HumanoidModel, fit: Smp
     return out
 
 
+def jitter_mm_s3(joints: np.ndarray, fps: float) -> float:
+    """Jitter: mean norm of the joints' jerk (the third difference times fps^3), (K, T, J, 3) m, NaN where absent
+    -> mm/s^3, over the samples finite in all four frames of the difference (NaN when there are none)."""
+    x = np.asarray(joints, dtype=np.float64)
+    if x.shape[1] < 4:
+        return float("nan")
+    jerk = (x[:, 3:] - 3.0 * x[:, 2:-1] + 3.0 * x[:, 1:-2] - x[:, :-3]) * fps ** 3
+    norm = np.linalg.norm(jerk, axis=-1) * 1000.0
+    finite = norm[np.isfinite(norm)]
+    return float(finite.mean()) if finite.size else float("nan")
+
+
+def _accel_error(joints: np.ndarray, truth: np.ndarray, fps: float) -> float:
+    """(K, T, J, 3) m estimate and truth, NaN where absent -> mean acceleration error mm/s^2 (ringcap.eval)."""
+    return float(accel_error_mm_s2(joints.transpose(1, 0, 2, 3), truth.transpose(1, 0, 2, 3), fps,
+                                   np.isfinite(joints).all(axis=-1).transpose(1, 0, 2)))
+
+
 def _masked(values: np.ndarray, present: np.ndarray) -> np.ndarray:
     """(K, T, ...) float -> a copy with NaN where the person is absent ((K, T) bool ``present`` False)."""
     out = np.array(values, dtype=np.float64, copy=True)
@@ -127,6 +146,8 @@ def _figures(result: PhysicsResult, kin_joints: np.ndarray, kin_caps: np.ndarray
         "kinematic_penetration_max_mm": _nanmax(_pair_penetration_mm(kin_c, radii)) if many else 0.0,
         "kinematic_floor_penetration_max_mm": _nanmax(floor_penetration_mm(_lowest_z(kin_c, radii))),
         "kinematic_foot_skate_mm": foot_skating_mm(_feet(kin_j)),
+        "jitter_mm_s3": jitter_mm_s3(joints, result.fps),
+        "kinematic_jitter_mm_s3": jitter_mm_s3(kin_j, result.fps),
     }
 
 
@@ -135,7 +156,10 @@ def physics_metrics(result: PhysicsResult, model: HumanoidModel, fit: SmplSequen
     """Metrics of the simulated motion against the kinematic fit (and ground-truth joints (G, T, 24, 3) m on the
     same frames when given, any person order: persons are matched on the kinematic fit), over the frames where
     each person is present (``fit.present``), overall and per person (``per_person``, keyed by person id);
-    ``seconds`` is the stage's run time when known. Floor, skate and contact figures are measured in the floor
+    ``seconds`` is the stage's run time when known. Smoothness: ``jitter_mm_s3`` / ``kinematic_jitter_mm_s3``
+    (mean joint jerk, :func:`jitter_mm_s3`); with the truth also ``accel_error_mm_s2`` /
+    ``kinematic_accel_error_mm_s2`` (mean joint acceleration error, ``ringcap.eval.accel_error_mm_s2``) and the
+    truth's own ``truth_jitter_mm_s3``. Floor, skate and contact figures are measured in the floor
     frame of the simulation (``result.world_to_floor``; floor z = 0), distances between joints are frame-free."""
     w2f = result.world_to_floor if result.world_to_floor is not None else np.eye(4)
     pelvis = np.stack([p.rest_joints[0] for p in model.persons])
@@ -155,12 +179,20 @@ def physics_metrics(result: PhysicsResult, model: HumanoidModel, fit: SmplSequen
         mapping = person_mapping(kin_world.transpose(1, 0, 2, 3), gt_joints.transpose(1, 0, 2, 3))
         mine = sorted(mapping)
         truth = gt_joints[[mapping[k] for k in mine]]
-        out["mpjpe_mm"] = float(mpjpe_mm(_masked(result.joints, present)[mine], truth))
+        sim_world = _masked(result.joints, present)
+        out["mpjpe_mm"] = float(mpjpe_mm(sim_world[mine], truth))
         out["kinematic_mpjpe_mm"] = float(mpjpe_mm(kin_world[mine], truth))
+        out["accel_error_mm_s2"] = _accel_error(sim_world[mine], truth, result.fps)
+        out["kinematic_accel_error_mm_s2"] = _accel_error(kin_world[mine], truth, result.fps)
+        out["truth_jitter_mm_s3"] = jitter_mm_s3(_masked(truth, present[mine]), result.fps)
         for k in mine:
             pp = per_person[str(int(result.person_ids[k]))]
-            pp["mpjpe_mm"] = float(mpjpe_mm(_masked(result.joints, present)[k], gt_joints[mapping[k]]))
-            pp["kinematic_mpjpe_mm"] = float(mpjpe_mm(kin_world[k], gt_joints[mapping[k]]))
+            gt_k = gt_joints[mapping[k]][None]
+            pp["mpjpe_mm"] = float(mpjpe_mm(sim_world[k], gt_k[0]))
+            pp["kinematic_mpjpe_mm"] = float(mpjpe_mm(kin_world[k], gt_k[0]))
+            pp["accel_error_mm_s2"] = _accel_error(sim_world[k][None], gt_k, result.fps)
+            pp["kinematic_accel_error_mm_s2"] = _accel_error(kin_world[k][None], gt_k, result.fps)
+            pp["truth_jitter_mm_s3"] = jitter_mm_s3(_masked(gt_k, present[[k]]), result.fps)
     out["per_person"] = per_person
     if seconds is not None:
         out["seconds"] = float(seconds)

@@ -16,7 +16,10 @@ that leans or turns away from the reference costs at every joint, as it does in 
 Transition Jacobians come from ``mujoco.mjd_transitionFD`` every ``derivative_skip`` knots (linearly interpolated
 between; a knot whose finite difference straddles a contact switch, with entries orders of magnitude above the
 others', is replaced by its nearest sound neighbour: :func:`replace_outlier_knots`); the cost's Gauss-Newton
-expansion is analytic (site and contact-point Jacobians).
+expansion is analytic (site and contact-point Jacobians). With ``derivative_reuse`` the knots lie on the simulation
+steps that are multiples of ``derivative_skip`` (plus each window's first and last), so that the next iterations and
+re-plans meet them again: a knot's Jacobians are kept (:class:`Linearization`) and reused while its positions moved
+at most ``derivative_reuse_tolerance`` and the same contacts make force there.
 Optimising one person at a time against the others' plans makes each derivative about 4x cheaper than on the joint
 model (cost grows with nv^2).
 """
@@ -94,6 +97,36 @@ class Knots:
     contacts: list[list[Contact]]
 
 
+@dataclass
+class Linearization:
+    """Transition Jacobians taken at one knot: the raw state there, its active contacts (:func:`active_contacts`)
+    and A (nx, nx), B (nx, nu)."""
+
+    x: np.ndarray
+    contacts: bytes
+    A: np.ndarray
+    B: np.ndarray
+
+
+def active_contacts(d: mujoco.MjData) -> bytes:
+    """The geom pairs of the contacts that make constraint force (not in their gap), sorted, as bytes: a knot whose
+    set differs has different transition Jacobians however close its state."""
+    if d.ncon == 0:
+        return b""
+    pairs = np.sort(d.contact.geom[d.contact.exclude == 0], axis=1)
+    return np.unique(pairs, axis=0).tobytes() if len(pairs) else b""
+
+
+def interpolate_knots(A: np.ndarray, B: np.ndarray, knots: list[int]) -> None:
+    """Fill, in place, the knots of A (H, nx, nx) and B (H, nx, nu) between the sorted ``knots`` linearly."""
+    for a, b in zip(knots[:-1], knots[1:]):
+        if b - a < 2:
+            continue
+        w = (np.arange(a + 1, b) - a)[:, None, None] / (b - a)
+        A[a + 1: b] = (1.0 - w) * A[a] + w * A[b]
+        B[a + 1: b] = (1.0 - w) * B[a] + w * B[b]
+
+
 class PersonProblem:
     """iLQR problem (see :mod:`ringcap.physics.ilqr`) of person k tracking its reference from step ``start``."""
 
@@ -116,6 +149,8 @@ class PersonProblem:
         for j, ix in enumerate(block.index):
             owner[ix.geom] = j
         self.geom_owner = owner
+        self._mine = owner == k
+        self._other = (owner >= 0) & (owner != k)
         self.own_geom_body = {int(g): int(self.m.geom_bodyid[g]) for g in self.idx.geom}
         self.floor = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_NAME)
         w = np.zeros(self.nu)
@@ -130,6 +165,13 @@ class PersonProblem:
         self.start = 0
         self.other_pos: dict[int, np.ndarray] = {}
         self.other_quat: dict[int, np.ndarray] = {}
+        # the others' mocap poses along the window, (L, nmocap, 3) / (L, nmocap, 4), index min(t, L - 1)
+        self._mocap_pos = self.d.mocap_pos[None].copy()
+        self._mocap_quat = self.d.mocap_quat[None].copy()
+        self._bounds: tuple[int, int, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.linearizations: dict[int, Linearization] = {}  # by simulation step, for derivative_reuse
+        self.fd_computed = 0  # transition derivatives taken / reused (derivative_reuse), for the benchmark
+        self.fd_reused = 0
 
     # --- window -------------------------------------------------------------------------------------------------
     def set_window(self, start: int, others: dict[int, tuple[np.ndarray, np.ndarray]]) -> None:
@@ -138,23 +180,45 @@ class PersonProblem:
         self.start = start
         for j, (pos, quat) in others.items():
             self.other_pos[j], self.other_quat[j] = pos, quat
+        if self.others and all(j in self.other_pos for j in self.others):
+            n = max(len(self.other_pos[j]) for j in self.others)
+            mpos = np.repeat(self.d.mocap_pos[None], n, axis=0)
+            mquat = np.repeat(self.d.mocap_quat[None], n, axis=0)
+            for j in self.others:
+                i = np.minimum(np.arange(n), len(self.other_pos[j]) - 1)
+                mpos[:, self.mocap_ids[j]] = self.other_pos[j][i]
+                mquat[:, self.mocap_ids[j]] = self.other_quat[j][i]
+            self._mocap_pos, self._mocap_quat = mpos, mquat
+        self._bounds = None
+        for step in [s for s in self.linearizations if s < start]:  # knots behind the window are not needed again
+            del self.linearizations[step]
 
     def _set_mocap(self, d: mujoco.MjData, t: int) -> None:
-        for j in self.others:
-            pos, quat = self.other_pos[j], self.other_quat[j]
-            i = min(t, len(pos) - 1)
-            d.mocap_pos[self.mocap_ids[j]] = pos[i]
-            d.mocap_quat[self.mocap_ids[j]] = quat[i]
+        if self.others:
+            i = min(t, len(self._mocap_pos) - 1)
+            d.mocap_pos[:] = self._mocap_pos[i]
+            d.mocap_quat[:] = self._mocap_quat[i]
 
     def clip(self, u: np.ndarray, step: int) -> np.ndarray:
         """Controls (nu,) clamped to the actuator ranges and the servo targets to within
         ``control_deviation_max_rad`` of the reference angles at ``step`` (a bad feedback step cannot whip a light
         segment into an unstable simulation)."""
-        ref = self.ref.ctrl[self.k, step][self._ctrl_order]
-        dev = self.s.control_deviation_max_rad
-        lo = np.where(self.is_servo, np.maximum(self.ctrl_lo, ref - dev), self.ctrl_lo)
-        hi = np.where(self.is_servo, np.minimum(self.ctrl_hi, ref + dev), self.ctrl_hi)
+        lo, hi = self._clip_bounds(self.ref.ctrl[self.k, step][self._ctrl_order])
         return np.clip(u, lo, hi)
+
+    def _clip_bounds(self, ref_u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(..., nu) reference controls -> the bounds ``clip`` applies, same shape."""
+        dev = self.s.control_deviation_max_rad
+        lo = np.where(self.is_servo, np.maximum(self.ctrl_lo, ref_u - dev), self.ctrl_lo)
+        hi = np.where(self.is_servo, np.minimum(self.ctrl_hi, ref_u + dev), self.ctrl_hi)
+        return lo, hi
+
+    def _window_bounds(self, horizon: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Reference controls (H, nu) of the window and their clip bounds lo, hi (H, nu), cached per window."""
+        if self._bounds is None or self._bounds[:2] != (self.start, horizon):
+            ref_u = self.ref.ctrl[self.k, self.start: self.start + horizon][:, self._ctrl_order]
+            self._bounds = (self.start, horizon, ref_u, *self._clip_bounds(ref_u))
+        return self._bounds[2:]
 
     # --- conversions --------------------------------------------------------------------------------------------
     def state_from(self, qpos70: np.ndarray, qvel69: np.ndarray) -> np.ndarray:
@@ -165,79 +229,87 @@ class PersonProblem:
         return x
 
     def state_difference(self, x: np.ndarray, x_ref: np.ndarray) -> np.ndarray:
-        dq = np.zeros(self.nv)
-        mujoco.mj_differentiatePos(self.m, dq, 1.0, x_ref[: self.nq], x[: self.nq])
-        return np.concatenate([dq, x[self.nq:] - x_ref[self.nq:]])
+        dx = np.empty(self.nx)
+        mujoco.mj_differentiatePos(self.m, dx[: self.nv], 1.0, x_ref[: self.nq], x[: self.nq])
+        np.subtract(x[self.nq:], x_ref[self.nq:], out=dx[self.nv:])
+        return dx
 
     # --- cost ---------------------------------------------------------------------------------------------------
     def _contacts(self, d: mujoco.MjData) -> list[Contact]:
         """Contacts the cost penalises: (own geom, point (3,), normal towards me (3,), dist m, margin m, weight) for
         geoms of other persons closer than ``collision_margin_m`` (L_collision) and floor contacts that penetrate
         (weight ``w_floor``: the planner avoids stamping through the soft floor contact)."""
-        out: list[Contact] = []
         if d.ncon == 0:
-            return out
-        geom = d.contact.geom
-        owner = self.geom_owner[geom]
-        cross = (owner[:, 0] >= 0) & (owner[:, 1] >= 0) & (owner[:, 0] != owner[:, 1]) & (
-            (owner[:, 0] == self.k) | (owner[:, 1] == self.k))
-        floor = ((geom[:, 0] == self.floor) & (owner[:, 1] == self.k)) | ((geom[:, 1] == self.floor)
-                                                                          & (owner[:, 0] == self.k))
-        hits = (cross & (d.contact.dist < self.s.collision_margin_m)) | (floor & (d.contact.dist < 0.0))
-        for c in np.nonzero(hits)[0]:
-            mine_first = owner[c, 0] == self.k
-            normal = d.contact.frame[c, :3] * (-1.0 if mine_first else 1.0)  # from the other geom towards me
+            return []
+        con = d.contact
+        geom, dist = con.geom, con.dist
+        g0, g1 = geom[:, 0], geom[:, 1]
+        mine0, mine1 = self._mine[g0], self._mine[g1]
+        cross = (mine0 & self._other[g1]) | (self._other[g0] & mine1)
+        floor = ((g0 == self.floor) & mine1) | ((g1 == self.floor) & mine0)
+        hits = np.flatnonzero((cross & (dist < self.s.collision_margin_m)) | (floor & (dist < 0.0)))
+        if len(hits) == 0:
+            return []
+        frame, pos = con.frame, con.pos
+        out: list[Contact] = []
+        for c in hits:
+            mine_first = mine0[c]
+            normal = frame[c, :3] * (-1.0 if mine_first else 1.0)  # from the other geom towards me
             margin, weight = (0.0, self.s.w_floor) if floor[c] else (self.s.collision_margin_m, self.s.w_collision)
-            out.append((int(geom[c, 0] if mine_first else geom[c, 1]), d.contact.pos[c].copy(), normal.copy(),
-                        float(d.contact.dist[c]), margin, weight))
+            out.append((int(g0[c] if mine_first else g1[c]), pos[c].copy(), normal, float(dist[c]), margin, weight))
         return out
 
-    def _pose_cost(self, d: mujoco.MjData, qvel: np.ndarray, step: int, k: int) -> float:
-        ref = self.ref
-        sites = d.site_xpos[self.idx.site]
-        rot = d.xmat[self.idx.body[0]].reshape(3, 3)
-        if self.s.world_offsets:
-            rel = (sites[1:] - sites[0]) - (ref.joints[k, step, 1:] - ref.joints[k, step, :1])
+    def _pose_costs(self, sites: np.ndarray, root_mat: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+        """Pose and velocity cost of knots ``start .. start + n - 1``: sites (n, 24, 3) m, root rotations
+        (n, 3, 3), own qvel (n, 69) canonical order -> (n,)."""
+        ref, k, s = self.ref, self.k, self.s
+        steps = slice(self.start, self.start + len(sites))
+        joints = ref.joints[k, steps]
+        rel = sites[:, 1:] - sites[:, :1]
+        if s.world_offsets:
+            rel = rel - (joints[:, 1:] - joints[:, :1])
         else:
-            rel = (sites[1:] - sites[0]) @ rot - ref.prel[k, step]
-        c = self.s.w_position * float(np.sum(rel ** 2))
-        c += self.s.w_root_position * float(np.sum((sites[0] - ref.joints[k, step, 0]) ** 2))
-        c += self.s.w_root_orientation * float(np.sum(_vee_skew(rot @ ref.root_mat[k, step].T) ** 2))
-        dv = qvel[self.idx.dof] - ref.qvel[k, step]
-        return c + self.s.w_velocity * float(dv @ dv)
+            rel = rel @ root_mat - ref.prel[k, steps]
+        c = s.w_position * np.sum(rel ** 2, axis=(1, 2))
+        c += s.w_root_position * np.sum((sites[:, 0] - joints[:, 0]) ** 2, axis=1)
+        c += s.w_root_orientation * np.sum(_vee_skew(root_mat @ ref.root_mat[k, steps].transpose(0, 2, 1)) ** 2,
+                                           axis=1)
+        dv = qvel - ref.qvel[k, steps]
+        return c + s.w_velocity * np.sum(dv * dv, axis=1)
 
     def _collision_cost(self, contacts: list) -> float:
         return sum(weight * (margin - dist) ** 2 for _, _, _, dist, margin, weight in contacts)
 
     def rollout(self, x0: np.ndarray, policy: Policy, horizon: int) -> Trajectory:
-        m, d, k = self.m, self.d, self.k
-        d.qpos[:], d.qvel[:] = x0[: self.nq], x0[self.nq:]
-        X = np.zeros((horizon + 1, self.nq + self.nv))
+        m, d, nq = self.m, self.d, self.nq
+        ref_u, lo, hi = self._window_bounds(horizon)
+        d.qpos[:], d.qvel[:] = x0[:nq], x0[nq:]
+        X = np.zeros((horizon + 1, nq + self.nv))
         U = np.zeros((horizon, self.nu))
         X[0] = x0
-        nb = len(self.idx.body)
-        knots = Knots(np.zeros((horizon + 1, nb, 3)), np.zeros((horizon + 1, nb, 4)), [])
-        cost = 0.0
+        body, site, root = self.idx.body, self.idx.site, self.idx.body[0]
+        knots = Knots(np.zeros((horizon + 1, len(body), 3)), np.zeros((horizon + 1, len(body), 4)), [])
+        sites = np.zeros((horizon + 1, len(site), 3))
+        root_mat = np.zeros((horizon + 1, 9))
         for t in range(horizon + 1):
-            step = self.start + t
             self._set_mocap(d, t)
             if t < horizon:
-                u = self.clip(policy(t, X[t]), step)
+                u = np.clip(policy(t, X[t]), lo[t], hi[t])
                 U[t] = u
                 d.ctrl[:] = u
                 mujoco.mj_step(m, d)  # forward at X[t] (positions, contacts stay those of X[t]), then integrate
-                du = u - self.ref.ctrl[k, step][self._ctrl_order]
-                cost += float(self.w_ctrl @ (du * du))
-                X[t + 1, : self.nq], X[t + 1, self.nq:] = d.qpos, d.qvel
-                qvel_t = X[t, self.nq:]
+                X[t + 1, :nq], X[t + 1, nq:] = d.qpos, d.qvel
             else:
                 mujoco.mj_fwdPosition(m, d)
-                qvel_t = X[t, self.nq:]
-            contacts = self._contacts(d)
-            knots.contacts.append(contacts)
-            knots.body_pos[t] = d.xpos[self.idx.body]
-            knots.body_quat[t] = d.xquat[self.idx.body]
-            cost += self._pose_cost(d, qvel_t, step, k) + self._collision_cost(contacts)
+            knots.contacts.append(self._contacts(d))
+            knots.body_pos[t] = d.xpos[body]
+            knots.body_quat[t] = d.xquat[body]
+            sites[t] = d.site_xpos[site]
+            root_mat[t] = d.xmat[root]
+        du = U - ref_u
+        cost = float(np.sum(self.w_ctrl * du * du))
+        cost += float(np.sum(self._pose_costs(sites, root_mat.reshape(-1, 3, 3), X[:, nq:][:, self.idx.dof])))
+        cost += sum(self._collision_cost(c) for c in knots.contacts)
         return Trajectory(X, U, cost, knots)
 
     def cost_expansion(self, traj: Trajectory) -> CostExpansion:
@@ -298,23 +370,50 @@ class PersonProblem:
         luu[:, np.arange(self.nu), np.arange(self.nu)] = 2.0 * self.w_ctrl
         return CostExpansion(lx, lu, lxx, luu, np.zeros((horizon, self.nu, self.nx)))
 
+    def derivative_knots(self, horizon: int) -> list[int]:
+        """Knots (window indices, sorted) where :meth:`derivatives` takes transition Jacobians: every
+        ``derivative_skip`` from the window start, or with ``derivative_reuse`` on the simulation steps that are
+        multiples of it (so that the next windows meet the same steps again), plus the first and last knot."""
+        skip = self.s.derivative_skip
+        first = -(-self.start // skip) * skip - self.start if self.s.derivative_reuse else 0
+        return sorted(set(range(first, horizon, skip)) | {0, horizon - 1})
+
+    def _reusable(self, lin: Linearization, x: np.ndarray) -> bool:
+        """Whether Jacobians taken at ``lin`` serve a knot at raw state ``x`` (``d_fd`` posed there): positions within
+        ``derivative_reuse_tolerance`` and the same active contacts."""
+        dq = np.zeros(self.nv)
+        mujoco.mj_differentiatePos(self.m, dq, 1.0, lin.x[: self.nq], x[: self.nq])
+        if np.max(np.abs(dq)) > self.s.derivative_reuse_tolerance:
+            return False
+        mujoco.mj_fwdPosition(self.m, self.d_fd)
+        return active_contacts(self.d_fd) == lin.contacts
+
     def derivatives(self, traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
         m, d = self.m, self.d_fd
         horizon = traj.U.shape[0]
         A = np.zeros((horizon, self.nx, self.nx))
         B = np.zeros((horizon, self.nx, self.nu))
-        knots = sorted(set(range(0, horizon, self.s.derivative_skip)) | {horizon - 1})
+        knots = self.derivative_knots(horizon)
+        reuse = self.s.derivative_reuse
         for t in knots:
+            step = self.start + t
             d.qpos[:], d.qvel[:] = traj.X[t, : self.nq], traj.X[t, self.nq:]
             d.ctrl[:] = traj.U[t]
             self._set_mocap(d, t)
+            lin = self.linearizations.get(step) if reuse else None
+            if lin is not None and self._reusable(lin, traj.X[t]):
+                A[t], B[t] = lin.A, lin.B
+                self.fd_reused += 1
+                continue
+            if reuse:
+                mujoco.mj_fwdPosition(m, d)
+                contacts = active_contacts(d)
             mujoco.mjd_transitionFD(m, d, FD_EPS, False, A[t], B[t], None, None)
+            self.fd_computed += 1
+            if reuse:
+                self.linearizations[step] = Linearization(traj.X[t].copy(), contacts, A[t].copy(), B[t].copy())
         knot_a, knot_b = A[knots], B[knots]
         if replace_outlier_knots(knot_a, knot_b):
             A[knots], B[knots] = knot_a, knot_b
-        for a, b in zip(knots[:-1], knots[1:]):
-            for t in range(a + 1, b):
-                w = (t - a) / (b - a)
-                A[t] = (1 - w) * A[a] + w * A[b]
-                B[t] = (1 - w) * B[a] + w * B[b]
+        interpolate_knots(A, B, knots)
         return A, B

@@ -56,6 +56,10 @@ class TrackingSettings:
     reference_smoothing_frames: float = 1.0  # Gaussian sigma of the low-pass on the fit's qpos over time, frames
     horizon_s: float = 0.25
     derivative_skip: int = 8  # transition derivatives every this many knots, linearly interpolated between
+    # derivatives on the simulation steps that are multiples of derivative_skip, reused by later iterations and
+    # re-plans while the state there moved at most derivative_reuse_tolerance (m or rad) with the same contacts
+    derivative_reuse: bool = True
+    derivative_reuse_tolerance: float = 0.05
     iterations: int = 1  # iLQR iterations per mocap frame (warm-started)
     first_iterations: int = 3  # iterations at the first frame (cold start)
     replan_every: int = 2  # iLQR iterations every this many mocap frames; between, the shifted plan with feedback
@@ -83,6 +87,9 @@ class TrackingSettings:
         if self.reference_smoothing_frames < 0:
             raise ConfigError(f"physics.tracking.reference_smoothing_frames must be >= 0, got "
                               f"{self.reference_smoothing_frames}")
+        if self.derivative_reuse_tolerance < 0:
+            raise ConfigError(f"physics.tracking.derivative_reuse_tolerance must be >= 0, got "
+                              f"{self.derivative_reuse_tolerance}")
         if self.threads < 1:
             raise ConfigError(f"physics.tracking.threads must be >= 1, got {self.threads}")
 
