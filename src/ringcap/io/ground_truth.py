@@ -1,7 +1,10 @@
 """Ground-truth tables of a synthetic bout (written by ``ringcap.synth``), their Arrow schemas and mask codec.
 
 All tables are written with :func:`ringcap.io.parquet.write_table` (metadata: ``kind``, bout, fps, joint names,
-units). World frame metres, Z up. ``person`` is the boxer index (0 red corner, 1 blue corner).
+units). World frame metres, Z up. ``person`` is the boxer index (0 red corner, 1 blue corner); a bout with other
+people (a referee, people outside the ropes) gives them the ids after the boxers' and every table a ``role`` column
+(``dictionary<int32, string>``: 'boxer', 'referee' or 'other'); a table without it holds boxers only. Their
+``action`` is 'stand', 'walk' or (the referee stepping between the boxers) 'break'.
 
 ``kind = "gt_smpl"`` — one row per bout frame and person:
 
@@ -61,6 +64,9 @@ from ringcap.io.parquet import read_metadata, write_table
 from ringcap.joints import COCO17, SMPL24
 
 KIND_SMPL, KIND_JOINTS3D, KIND_KEYPOINTS2D = "gt_smpl", "gt_joints3d", "gt_keypoints2d"
+ROLE_BOXER, ROLE_REFEREE, ROLE_OTHER = "boxer", "referee", "other"
+ROLES = (ROLE_BOXER, ROLE_REFEREE, ROLE_OTHER)
+ROLE_FIELD = pa.field("role", pa.dictionary(pa.int32(), pa.string()))  # optional last column of every table
 OCCLUDED_OUTSIDE, OCCLUDED_SCENERY, VISIBLE = -2, 127, -1
 BOX_COLUMNS = ("box_x0_px", "box_y0_px", "box_x1_px", "box_y1_px")
 
@@ -102,31 +108,52 @@ def fixed_list_to_numpy(column: pa.ChunkedArray | pa.Array, shape: tuple[int, ..
     return arr.flatten().to_numpy(zero_copy_only=False).reshape((len(arr),) + shape)
 
 
+def _with_role(table: pa.Table, role: Any) -> pa.Table:
+    """``table`` with the ``role`` column (R,) str appended (None: unchanged)."""
+    if role is None:
+        return table
+    unknown = set(role) - set(ROLES)
+    if unknown:
+        raise StageError(f"unknown ground-truth role(s) {sorted(unknown)}; known: {', '.join(ROLES)}")
+    return table.append_column(ROLE_FIELD, pa.array(list(role), pa.string()).dictionary_encode())
+
+
+def roles_of(table: pa.Table) -> np.ndarray:
+    """(R,) str role of each row of a ground-truth table ('boxer' everywhere when it has no ``role`` column)."""
+    if "role" not in table.schema.names:
+        return np.full(table.num_rows, ROLE_BOXER, dtype=object)
+    return table.column("role").cast(pa.string()).to_numpy(zero_copy_only=False)
+
+
 def smpl_table(frame: np.ndarray, person: np.ndarray, global_orient: np.ndarray, body_pose: np.ndarray,
                transl: np.ndarray, betas: np.ndarray, action: np.ndarray, planted: np.ndarray,
-               clinch: np.ndarray) -> pa.Table:
+               clinch: np.ndarray, role: np.ndarray | None = None) -> pa.Table:
     """Rows R: frame (R,), person (R,), global_orient (R, 3), body_pose (R, 23, 3), transl (R, 3) m, betas (R, B),
-    action (R,) str, planted (R, 2) bool [left, right], clinch (R,) bool -> the ``gt_smpl`` table."""
+    action (R,) str, planted (R, 2) bool [left, right], clinch (R,) bool, optional role (R,) str -> the ``gt_smpl``
+    table."""
     n_betas = betas.shape[1]
-    return pa.Table.from_arrays([
+    return _with_role(pa.Table.from_arrays([
         pa.array(frame, pa.int32()), pa.array(person, pa.int8()),
         _fixed(global_orient, 3, pa.float32()), _fixed(body_pose, 69, pa.float32()), _fixed(transl, 3, pa.float64()),
         _fixed(betas, n_betas, pa.float32()), pa.array(list(action), pa.string()).dictionary_encode(),
         pa.array(planted[:, 0]), pa.array(planted[:, 1]), pa.array(clinch),
-    ], schema=smpl_schema(n_betas))
+    ], schema=smpl_schema(n_betas)), role)
 
 
-def joints3d_table(frame: np.ndarray, person: np.ndarray, smpl24_m: np.ndarray, coco17_m: np.ndarray) -> pa.Table:
-    """frame (R,), person (R,), smpl24_m (R, 24, 3) m, coco17_m (R, 17, 3) m -> the ``gt_joints3d`` table."""
-    return pa.Table.from_arrays([
+def joints3d_table(frame: np.ndarray, person: np.ndarray, smpl24_m: np.ndarray, coco17_m: np.ndarray,
+                   role: np.ndarray | None = None) -> pa.Table:
+    """frame (R,), person (R,), smpl24_m (R, 24, 3) m, coco17_m (R, 17, 3) m, optional role (R,) str -> the
+    ``gt_joints3d`` table."""
+    return _with_role(pa.Table.from_arrays([
         pa.array(frame, pa.int32()), pa.array(person, pa.int8()),
         _fixed(smpl24_m, 72, pa.float64()), _fixed(coco17_m, 51, pa.float64()),
-    ], schema=JOINTS3D_SCHEMA)
+    ], schema=JOINTS3D_SCHEMA), role)
 
 
 def keypoints2d_table(columns: Mapping[str, Any]) -> pa.Table:
     """Columns by name (frame, bout_frame, camera (str), person (R,); x_px, y_px, depth_m, visible, occluded_by
-    (R, 17); box_*_px (R,); mask_area_px (R,); mask_rle (R,) str) -> the ``gt_keypoints2d`` table."""
+    (R, 17); box_*_px (R,); mask_area_px (R,); mask_rle (R,) str; optionally role (R,) str) -> the
+    ``gt_keypoints2d`` table."""
     arrays = []
     for field in KEYPOINTS2D_SCHEMA:
         value = columns[field.name]
@@ -136,7 +163,7 @@ def keypoints2d_table(columns: Mapping[str, Any]) -> pa.Table:
             arrays.append(pa.array(list(value), pa.string()).dictionary_encode())
         else:
             arrays.append(pa.array(value, field.type))
-    return pa.Table.from_arrays(arrays, schema=KEYPOINTS2D_SCHEMA)
+    return _with_role(pa.Table.from_arrays(arrays, schema=KEYPOINTS2D_SCHEMA), columns.get("role"))
 
 
 def write_ground_truth(table: pa.Table, path: str | os.PathLike[str], kind: str, extra: Mapping[str, Any]) -> None:
@@ -148,12 +175,18 @@ def write_ground_truth(table: pa.Table, path: str | os.PathLike[str], kind: str,
     write_table(table, path, kind=kind, extra={**names[kind], **dict(extra)})
 
 
-def read_ground_truth(path: str | os.PathLike[str], kind: str) -> pa.Table:
-    """Read a ground-truth table, checking its ``kind``."""
+def read_ground_truth(path: str | os.PathLike[str], kind: str,
+                      roles: tuple[str, ...] | None = (ROLE_BOXER,)) -> pa.Table:
+    """Read a ground-truth table, checking its ``kind``: the rows of persons whose role is in ``roles`` (default
+    the boxers: the stages and their metrics know no other role yet), every row with ``roles=None``."""
     found = read_metadata(path).get("kind")
     if found != kind:
         raise StageError(f"{path}: expected a {kind!r} table, found {found!r}")
-    return pq.read_table(path)
+    table = pq.read_table(path)
+    if roles is None:
+        return table
+    keep = np.isin(roles_of(table), list(roles))
+    return table if keep.all() else table.filter(pa.array(keep))
 
 
 def encode_mask(mask: np.ndarray) -> str:

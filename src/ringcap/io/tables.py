@@ -82,7 +82,8 @@ class TableSpec:
     """One table kind: Arrow schema, per-column docs, required metadata keys, fixed metadata values.
 
     ``variable_width`` names fixed_size_list columns whose width may vary (e.g. betas: the body model's count);
-    ``fixed_metadata`` are values a key must have (joint orders). ``scope`` says what one file covers.
+    ``optional`` names columns a file may lack (its doc says what their absence means); ``fixed_metadata`` are
+    values a key must have (joint orders). ``scope`` says what one file covers.
     ``reader`` (``"module:function"``, path -> typed object) is the kind's typed reader, imported on use by
     :func:`load`; ``in_dataset`` says whether the kind is a table of ``results/dataset/``.
     """
@@ -98,6 +99,7 @@ class TableSpec:
     provisional: bool = False
     reader: str | None = None
     in_dataset: bool = True
+    optional: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if list(self.columns) != self.schema.names:
@@ -176,7 +178,8 @@ PHYSICS_SCHEMA = pa.schema([
 
 _FRAME = ColumnDoc("frame", "frame index on the bout's synchronized timeline (0-based)")
 _PERSON_ID = ColumnDoc("", "global person id, stable over the bout (from the association)")
-_GT_PERSON = ColumnDoc("", "boxer index (0 red corner, 1 blue corner)")
+_GT_PERSON = ColumnDoc("", "boxer index (0 red corner, 1 blue corner); other people after the boxers")
+_GT_ROLE = ColumnDoc("", "'boxer', 'referee' or 'other' (outside the ropes); optional: absent = all boxers")
 _CAMERA = ColumnDoc("", "camera name (dictionary-encoded string)")
 _BOX = {f"box_{c}_px": ColumnDoc("px", f"person box {c} (x0, y0 top-left, x1, y1 bottom-right)")
         for c in ("x0", "y0", "x1", "y1")}
@@ -268,26 +271,30 @@ TABLES: dict[str, TableSpec] = {spec.kind: spec for spec in (
          "kinematic_feet_in_contact": ColumnDoc("count", "the fit's foot joints within 5 cm of the floor")},
         STAGE_METADATA, {}),
     TableSpec(
-        gt.KIND_SMPL, "ground-truth SMPL (synthetic bouts)", "one bout", gt.smpl_schema(16),
+        gt.KIND_SMPL, "ground-truth SMPL (synthetic bouts)", "one bout", gt.smpl_schema(16).append(gt.ROLE_FIELD),
         {"frame": _FRAME, "person": _GT_PERSON,
          "global_orient": ColumnDoc("rad", f"root {_AXIS_ANGLE}, canonical body frame -> Z-up world"),
          "body_pose": ColumnDoc("rad", f"23 joints x {_AXIS_ANGLE}, relative to the parent (SMPL24 order)"),
          "transl": ColumnDoc("m", "SMPL translation"),
          "betas": ColumnDoc("", "shape coefficients of the shipped body model"),
-         "action": ColumnDoc("", "what the boxer does ('guard', 'step', 'jab', 'slip', ...)"),
+         "action": ColumnDoc("", "what the person does ('guard', 'step', 'jab', 'slip', ...; not a boxer: 'stand', "
+                                 "'walk', the referee's 'break')"),
          "left_foot_planted": ColumnDoc("", "the left foot is on the floor and not moving"),
          "right_foot_planted": ColumnDoc("", "the right foot is on the floor and not moving"),
-         "clinch": ColumnDoc("", "the boxers are in a clinch")},
-        GROUND_TRUTH_METADATA + ("joint_names",), {"joint_names": list(SMPL24)}, variable_width=("betas",)),
+         "clinch": ColumnDoc("", "the boxers are in a clinch"), "role": _GT_ROLE},
+        GROUND_TRUTH_METADATA + ("joint_names",), {"joint_names": list(SMPL24)}, variable_width=("betas",),
+        optional=("role",)),
     TableSpec(
-        gt.KIND_JOINTS3D, "ground-truth 3D joints (synthetic bouts)", "one bout", gt.JOINTS3D_SCHEMA,
+        gt.KIND_JOINTS3D, "ground-truth 3D joints (synthetic bouts)", "one bout",
+        gt.JOINTS3D_SCHEMA.append(gt.ROLE_FIELD),
         {"frame": _FRAME, "person": _GT_PERSON,
          "smpl24_m": ColumnDoc("m", "24 SMPL24 joints x (x, y, z), world frame"),
-         "coco17_m": ColumnDoc("m", "17 COCO17 keypoints x (x, y, z), regressed from the mesh")},
-        GROUND_TRUTH_METADATA + ("smpl24", "coco17"), {"smpl24": list(SMPL24), "coco17": list(COCO17)}),
+         "coco17_m": ColumnDoc("m", "17 COCO17 keypoints x (x, y, z), regressed from the mesh"), "role": _GT_ROLE},
+        GROUND_TRUTH_METADATA + ("smpl24", "coco17"), {"smpl24": list(SMPL24), "coco17": list(COCO17)},
+        optional=("role",)),
     TableSpec(
         gt.KIND_KEYPOINTS2D, "ground-truth 2D keypoints and masks (synthetic bouts)", "one bout",
-        gt.KEYPOINTS2D_SCHEMA,
+        gt.KEYPOINTS2D_SCHEMA.append(gt.ROLE_FIELD),
         {"frame": ColumnDoc("frame", "frame index in that camera's video (0 = its first)"),
          "bout_frame": _FRAME, "camera": _CAMERA, "person": _GT_PERSON,
          "x_px": ColumnDoc("px", "COCO17 keypoint x in the distorted image; NaN behind the camera"),
@@ -297,8 +304,8 @@ TABLES: dict[str, TableSpec] = {spec.kind: spec for spec in (
          "occluded_by": ColumnDoc("", "-1 visible, -2 outside the image, occluder's person id, 127 scenery"),
          **{k: ColumnDoc("px", v.doc + ", at pixel edges") for k, v in _BOX.items()},
          "mask_area_px": ColumnDoc("px", "pixels of the person's mask"),
-         "mask_rle": ColumnDoc("", "COCO compressed RLE of the (H, W) mask, column-major")},
-        GROUND_TRUTH_METADATA + ("joint_names", "cameras"), {"joint_names": list(COCO17)}),
+         "mask_rle": ColumnDoc("", "COCO compressed RLE of the (H, W) mask, column-major"), "role": _GT_ROLE},
+        GROUND_TRUTH_METADATA + ("joint_names", "cameras"), {"joint_names": list(COCO17)}, optional=("role",)),
 )}
 
 
@@ -324,7 +331,7 @@ def _type_ok(expected: pa.DataType, found: pa.DataType, variable_width: bool) ->
 def column_problems(schema: pa.Schema, table_spec: TableSpec, *, per_column: bool = False) -> list[str]:
     """Missing or mistyped columns of ``schema`` against ``table_spec`` (extra columns are not a problem here);
     missing ones as one "lacks columns [...]" entry, or one entry each with ``per_column``."""
-    missing = [f.name for f in table_spec.schema if f.name not in schema.names]
+    missing = [f.name for f in table_spec.schema if f.name not in schema.names and f.name not in table_spec.optional]
     problems = ([f"column {name!r} is missing" for name in missing] if per_column else
                 [f"{table_spec.kind} table lacks columns {missing}"] if missing else [])
     for field in table_spec.schema:

@@ -1,4 +1,5 @@
-"""Boxer bodies: seeded shapes (betas) from the body model, their rest joints, and their looks for rendering."""
+"""Bodies: seeded shapes (betas) from the body model, their rest joints, and their looks for rendering, for the
+boxers and for the other people of a bout (the referee, people outside the ropes)."""
 
 from __future__ import annotations
 
@@ -6,10 +7,15 @@ import numpy as np
 
 from ringcap.body import BodyModelData, rest_joints
 from ringcap.synth.motion import BoxerShape
-from ringcap.synth.scene import SKIN_TONES, BoxerLook
+from ringcap.synth.scene import SKIN_TONES, BoxerLook, Outfit
 
 N_BETAS = 10
 BETA_STD = (0.8, 0.8, 0.6, 0.5, 0.4, 0.3, 0.2, 0.2, 0.2, 0.2)  # in the model's units; the first sets height
+REFEREE_OUTFIT = Outfit(shirt=(0.93, 0.93, 0.93, 1.0), trousers=(0.07, 0.07, 0.09, 1.0), shoes=(0.04, 0.04, 0.04, 1.0))
+# People outside the ropes: everyday clothes (no white shirt with dark trousers: that is the referee's look)
+CROWD_SHIRTS = ((0.55, 0.12, 0.15, 1.0), (0.15, 0.35, 0.20, 1.0), (0.85, 0.65, 0.20, 1.0), (0.20, 0.25, 0.45, 1.0),
+                (0.35, 0.35, 0.38, 1.0), (0.60, 0.40, 0.55, 1.0), (0.10, 0.10, 0.10, 1.0), (0.80, 0.45, 0.25, 1.0))
+CROWD_TROUSERS = ((0.18, 0.22, 0.35, 1.0), (0.40, 0.35, 0.28, 1.0), (0.25, 0.25, 0.25, 1.0), (0.12, 0.15, 0.25, 1.0))
 
 
 def make_boxers(data: BodyModelData, n_boxers: int, rng: np.random.Generator
@@ -22,10 +28,38 @@ def make_boxers(data: BodyModelData, n_boxers: int, rng: np.random.Generator
     southpaw_second = bool(rng.uniform() < 0.5)
     for p in range(n_boxers):
         betas = np.clip(rng.normal(0.0, BETA_STD[:n_betas]), -2.0, 2.0)
-        verts = data.v_template + data.shapedirs[..., :n_betas] @ betas
-        joints = rest_joints(data, betas)
-        # the sole is the lowest vertex of the feet (the rest pose stands upright)
-        ankle_height = float(np.mean(joints[[7, 8], 1]) - verts[:, 1].min())
-        shapes.append(BoxerShape(betas, joints, ankle_height, southpaw=(p == 1 and southpaw_second)))
-        looks.append(BoxerLook(verts, np.asarray(data.faces), np.asarray(data.weights), joints, p, int(tones[p])))
+        shape, verts = _shape(data, betas, southpaw=(p == 1 and southpaw_second))
+        shapes.append(shape)
+        looks.append(BoxerLook(verts, np.asarray(data.faces), np.asarray(data.weights), shape.rest_joints, p,
+                               int(tones[p])))
+    return tuple(shapes), tuple(looks)
+
+
+def _shape(data: BodyModelData, betas: np.ndarray, southpaw: bool = False) -> tuple[BoxerShape, np.ndarray]:
+    """A body of ``betas`` (S,) and its rest vertices (V, 3) m."""
+    n_betas = len(betas)
+    verts = data.v_template + data.shapedirs[..., :n_betas] @ betas
+    joints = rest_joints(data, betas)
+    # the sole is the lowest vertex of the feet (the rest pose stands upright)
+    ankle_height = float(np.mean(joints[[7, 8], 1]) - verts[:, 1].min())
+    return BoxerShape(betas, joints, ankle_height, southpaw=southpaw), verts
+
+
+def make_people(data: BodyModelData, roles: tuple[str, ...], rng: np.random.Generator
+                ) -> tuple[tuple[BoxerShape, ...], tuple[BoxerLook, ...]]:
+    """Seeded shapes and looks of the people who are not boxers, one per entry of ``roles`` ('referee': white
+    shirt, dark trousers, black shoes; 'other': a shirt and trousers from the crowd's palettes). Betas are drawn as
+    the boxers' (the body model's range)."""
+    n_betas = min(N_BETAS, data.num_betas)
+    shapes, looks = [], []
+    for role in roles:
+        betas = np.clip(rng.normal(0.0, BETA_STD[:n_betas]), -2.0, 2.0)
+        tone = int(rng.integers(len(SKIN_TONES)))
+        outfit = REFEREE_OUTFIT if role == "referee" else Outfit(
+            CROWD_SHIRTS[int(rng.integers(len(CROWD_SHIRTS)))], CROWD_TROUSERS[int(rng.integers(len(CROWD_TROUSERS)))],
+            (0.12, 0.09, 0.07, 1.0))
+        shape, verts = _shape(data, betas)
+        shapes.append(shape)
+        looks.append(BoxerLook(verts, np.asarray(data.faces), np.asarray(data.weights), shape.rest_joints, -1, tone,
+                               outfit))
     return tuple(shapes), tuple(looks)

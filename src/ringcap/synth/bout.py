@@ -4,6 +4,10 @@ Layout of ``out_dir`` (written into a temporary sibling directory, then renamed 
 nothing partial): ``videos/{cam}.mp4``, ``calibration.toml``, ``ground_truth/{smpl,joints3d,keypoints2d}.parquet``,
 ``bout.json``. The video of camera c starts ``frame_offsets[c]`` bout frames late: its frame i shows bout frame
 i + offset (ground-truth 2D rows carry both numbers).
+
+Opt-in people besides the boxers (``referee``, ``n_outside``) take the person ids after the boxers' (referee
+first), draw from their own random stream (the boxers' bodies, motion and looks are those of the same seed without
+them) and give the ground-truth tables a ``role`` column; a bout without them is written exactly as before.
 """
 
 from __future__ import annotations
@@ -24,19 +28,24 @@ from ringcap.errors import ConfigError, VideoError
 from ringcap.io import ground_truth as gt
 from ringcap.io.calibration import write_calibration
 from ringcap.synth import kinematics as kin
-from ringcap.synth.bodies import make_boxers
-from ringcap.synth.motion import BoutMotion, generate_motion
+from ringcap.synth.bodies import make_boxers, make_people
+from ringcap.synth.crowd import MAX_OUTSIDE, outside_motion
+from ringcap.synth.motion import BoutMotion, BoxerMotion, generate_motion
+from ringcap.synth.referee import referee_motion
 from ringcap.synth.render import RingRenderer, Views
 from ringcap.synth.rig import ring_rig
+from ringcap.synth.scene import HALL_FLOOR_Z_M, RING_HALF_M
 
 DEPTH_TOLERANCE_M = 0.03  # a keypoint this close behind the rendered surface still counts as in front
 SELF_OCCLUSION_M = 0.20  # own body this far in front of a keypoint hides it (keypoints sit ~0.1 m inside the skin)
+PEOPLE_STREAM = 20  # the referee's and outside people's random stream: default_rng([seed, PEOPLE_STREAM])
+OPT_IN_DEFAULTS = {"referee": False, "n_outside": 0}  # settings left out of bout.json when at these values
 
 
 @dataclass(frozen=True)
 class SynthSettings:
     """What to synthesize. ``frame_offsets`` (one per camera, bout frames, >= 0) or None for synchronized
-    videos."""
+    videos; ``referee``: a referee in the ring; ``n_outside``: people standing or walking outside the ropes."""
 
     bout_id: str
     seed: int
@@ -48,6 +57,8 @@ class SynthSettings:
     distortion: bool = True
     frame_offsets: tuple[int, ...] | None = None
     n_boxers: int = 2
+    referee: bool = False
+    n_outside: int = 0
 
     def validate(self) -> None:
         where = f"synth bout {self.bout_id!r}"
@@ -57,6 +68,10 @@ class SynthSettings:
             raise ConfigError(f"{where}: seconds and fps must be positive, got {self.seconds}, {self.fps}")
         if self.n_boxers not in (1, 2):
             raise ConfigError(f"{where}: n_boxers must be 1 or 2, got {self.n_boxers}")
+        if not isinstance(self.referee, bool):
+            raise ConfigError(f"{where}: referee must be true or false, got {self.referee!r}")
+        if not 0 <= self.n_outside <= MAX_OUTSIDE:
+            raise ConfigError(f"{where}: n_outside must be 0..{MAX_OUTSIDE}, got {self.n_outside}")
         if self.frame_offsets is not None:
             if len(self.frame_offsets) != self.n_cameras:
                 raise ConfigError(f"{where}: {len(self.frame_offsets)} frame_offsets for {self.n_cameras} cameras")
@@ -105,10 +120,10 @@ def keypoint_visibility(uv: np.ndarray, depth_m: np.ndarray, person: int, views:
     return visible, occ
 
 
-def _global_rotations(motion: BoutMotion) -> tuple[np.ndarray, np.ndarray]:
+def _global_rotations(people: tuple[BoxerMotion, ...]) -> tuple[np.ndarray, np.ndarray]:
     """Posed joints (P, T, 24, 3) m and global joint rotations (P, T, 24, 3, 3) for the skins."""
     pos, rot = [], []
-    for b in motion.boxers:
+    for b in people:
         local = kin.matrix_from_rotvec(np.concatenate([b.global_orient[:, None], b.body_pose], axis=1))
         p, g = kin.forward_kinematics(b.shape.rest_joints, local, b.transl)
         pos.append(p)
@@ -116,9 +131,9 @@ def _global_rotations(motion: BoutMotion) -> tuple[np.ndarray, np.ndarray]:
     return np.stack(pos), np.stack(rot)
 
 
-def _render_videos(tmp: Path, rig: Rig, motion: BoutMotion, looks: tuple, coco17: np.ndarray,
+def _render_videos(tmp: Path, rig: Rig, people: tuple[BoxerMotion, ...], looks: tuple, coco17: np.ndarray,
                    offsets: tuple[int, ...], settings: SynthSettings) -> dict[str, list]:
-    joints, rotations = _global_rotations(motion)
+    joints, rotations = _global_rotations(people)
     rows: dict[str, list] = {k: [] for k in ("frame", "bout_frame", "camera", "person", "x_px", "y_px", "depth_m",
                                              "visible", "occluded_by", *gt.BOX_COLUMNS, "mask_area_px", "mask_rle")}
     writers = []
@@ -130,14 +145,14 @@ def _render_videos(tmp: Path, rig: Rig, motion: BoutMotion, looks: tuple, coco17
                 raise VideoError(f"synth bout {settings.bout_id!r}: cannot open an mp4v writer for {path}")
             writers.append(writer)
         with RingRenderer(rig, looks) as renderer:
-            for f in range(motion.n_frames):
+            for f in range(joints.shape[1]):
                 renderer.set_pose(joints[:, f], rotations[:, f])
                 for c, cam in enumerate(rig):
                     if f < offsets[c]:
                         continue
                     views = renderer.render(c)
                     writers[c].write(np.ascontiguousarray(views.rgb[..., ::-1]))
-                    for p in range(len(motion.boxers)):
+                    for p in range(len(people)):
                         uv = cam.project(coco17[p, f])
                         depth = cam.world_to_camera(coco17[p, f])[:, 2]
                         visible, occ = keypoint_visibility(uv, depth, p, views)
@@ -169,11 +184,13 @@ def synthesize_bout(settings: SynthSettings, out_dir: Path, body: BodyModelData 
     rng = np.random.default_rng(settings.seed)
     shapes, looks = make_boxers(data, settings.n_boxers, rng)
     motion = generate_motion(shapes, settings.seconds, settings.fps, settings.seed)
+    others, other_looks, roles = _other_people(data, motion, settings)
+    people, looks = motion.boxers + others, looks + other_looks
     rig = ring_rig(settings.n_cameras, settings.width, settings.height, settings.seed, settings.distortion)
     offsets = settings.frame_offsets or (0,) * settings.n_cameras
-    T, P = motion.n_frames, len(motion.boxers)
+    T, P = motion.n_frames, len(people)
     smpl24, coco17 = np.zeros((P, T, 24, 3)), np.zeros((P, T, 17, 3))
-    for p, b in enumerate(motion.boxers):
+    for p, b in enumerate(people):
         _, smpl24[p], coco17[p] = forward_numpy(data, b.shape.betas, b.global_orient, b.body_pose, b.transl)
 
     out_dir.parent.mkdir(parents=True, exist_ok=True)
@@ -181,18 +198,23 @@ def synthesize_bout(settings: SynthSettings, out_dir: Path, body: BodyModelData 
     try:
         (tmp / "videos").mkdir()
         (tmp / "ground_truth").mkdir()
-        rows = _render_videos(tmp, rig, motion, looks, coco17, offsets, settings)
+        rows = _render_videos(tmp, rig, people, looks, coco17, offsets, settings)
         files = _bout_files(tmp, rig.names)
         extra = {"bout": settings.bout_id, "fps": settings.fps, "units": "m, rad, px", "seed": settings.seed}
         frames = np.tile(np.arange(T), P)
         persons = np.repeat(np.arange(P), T)
-        cat = lambda name: np.concatenate([getattr(b, name) for b in motion.boxers])  # noqa: E731
+        cat = lambda name: np.concatenate([getattr(b, name) for b in people])  # noqa: E731
+        # a role column only where someone is not a boxer: bouts without them keep their tables byte for byte
+        role = np.repeat(np.asarray(roles, dtype=object), T) if others else None
         gt.write_ground_truth(gt.smpl_table(
             frames, persons, cat("global_orient"), cat("body_pose"), cat("transl"),
-            np.repeat(np.stack([b.shape.betas for b in motion.boxers]), T, axis=0), cat("action"), cat("planted"),
-            np.tile(motion.clinch, P)), files.smpl, gt.KIND_SMPL, extra)
+            np.repeat(np.stack([b.shape.betas for b in people]), T, axis=0), cat("action"), cat("planted"),
+            np.tile(motion.clinch, P), role=role), files.smpl, gt.KIND_SMPL, extra)
         gt.write_ground_truth(gt.joints3d_table(frames, persons, smpl24.reshape(-1, 24, 3),
-                                                coco17.reshape(-1, 17, 3)), files.joints3d, gt.KIND_JOINTS3D, extra)
+                                                coco17.reshape(-1, 17, 3), role=role),
+                              files.joints3d, gt.KIND_JOINTS3D, extra)
+        if others:
+            rows["role"] = [roles[p] for p in rows["person"]]
         gt.write_ground_truth(gt.keypoints2d_table(rows), files.keypoints2d, gt.KIND_KEYPOINTS2D,
                               {**extra, "cameras": list(rig.names)})
         write_calibration(rig, files.calibration, "toml")
@@ -203,14 +225,35 @@ def synthesize_bout(settings: SynthSettings, out_dir: Path, body: BodyModelData 
                         for c, o in zip(rig.names, offsets)],
             "boxers": [{"person": p, "corner": "red" if p == 0 else "blue",
                         "stance": "southpaw" if s.southpaw else "orthodox"} for p, s in enumerate(shapes)],
-            "settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(settings).items()},
+            "settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(settings).items()
+                         if k not in OPT_IN_DEFAULTS or v != OPT_IN_DEFAULTS[k]},
         }
+        if others:
+            manifest["people"] = [{"person": p, "role": r} for p, r in enumerate(roles) if r != gt.ROLE_BOXER]
         (tmp / "bout.json").write_text(json.dumps(manifest, indent=2), encoding="utf-8")
         _move_into_place(tmp, out_dir)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return _bout_files(out_dir, rig.names)
+
+
+def _other_people(data: BodyModelData, motion: BoutMotion, settings: SynthSettings
+                  ) -> tuple[tuple[BoxerMotion, ...], tuple, tuple[str, ...]]:
+    """The referee's and outside people's motions and looks (person ids after the boxers', referee first), and
+    every person's role (boxers' included), from the people's own random stream."""
+    extra = (gt.ROLE_REFEREE,) * int(settings.referee) + (gt.ROLE_OTHER,) * settings.n_outside
+    roles = (gt.ROLE_BOXER,) * len(motion.boxers) + extra
+    if not extra:
+        return (), (), roles
+    rng = np.random.default_rng([settings.seed, PEOPLE_STREAM])
+    shapes, looks = make_people(data, extra, rng)
+    people: list[BoxerMotion] = []
+    if settings.referee:
+        people.append(referee_motion(shapes[0], motion.boxers, motion.clinch, settings.fps, rng, RING_HALF_M))
+    people += outside_motion(shapes[int(settings.referee):], motion.n_frames, settings.fps, rng, RING_HALF_M,
+                             HALL_FLOOR_Z_M)
+    return tuple(people), looks, roles
 
 
 def _move_into_place(tmp: Path, out_dir: Path) -> None:

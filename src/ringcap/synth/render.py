@@ -50,7 +50,8 @@ def _padding(rig: Rig) -> tuple[int, int]:
 
 
 class RingRenderer:
-    """Renders posed boxers through every camera of a rig. Use as a context manager (frees the GL context)."""
+    """Renders posed people (boxers and others, person index = position in ``looks``) through every camera of a
+    rig. Use as a context manager (frees the GL context)."""
 
     def __init__(self, rig: Rig, looks: tuple[BoxerLook, ...]) -> None:
         sizes = {cam.image_size for cam in rig}
@@ -86,7 +87,7 @@ class RingRenderer:
         self._renderer.close()
 
     def set_pose(self, joints_m: np.ndarray, rotations: np.ndarray) -> None:
-        """Pose the boxers: joint positions (P, 24, 3) m and global joint rotations (P, 24, 3, 3) (canonical ->
+        """Pose the people: joint positions (P, 24, 3) m and global joint rotations (P, 24, 3, 3) (canonical ->
         world, as SMPL's skinning transforms)."""
         quats = np.zeros(rotations.shape[:2] + (4,))
         for p in range(rotations.shape[0]):

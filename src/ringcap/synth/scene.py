@@ -1,9 +1,11 @@
-"""The MuJoCo scene: a boxing ring (canvas, apron, posts, ropes), lights, and skinned boxers on mocap bodies.
+"""The MuJoCo scene: a boxing ring (canvas, apron, posts, ropes) on a raised platform, lights, and skinned people
+on mocap bodies.
 
-Each boxer is 24 mocap bodies (one per SMPL joint) carrying MuJoCo skins, split by body part so trunks, shoes and
-hands take their own material (skins have one material each), plus glove geoms on the hand bodies. A body's bind
-pose is its rest joint with identity rotation, so setting mocap pos/quat to the posed joint position and global
-rotation reproduces linear-blend skinning exactly.
+Each person is 24 mocap bodies (one per SMPL joint) carrying MuJoCo skins, split by body part so each part takes
+its own material (skins have one material each). Boxers wear trunks, shoes and glove geoms on the hand bodies; a
+person with an :class:`Outfit` (the referee, people outside the ropes) wears a shirt, trousers and shoes, no gloves.
+A body's bind pose is its rest joint with identity rotation, so setting mocap pos/quat to the posed joint position
+and global rotation reproduces linear-blend skinning exactly.
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ import numpy as np
 from ringcap.joints import SMPL24
 
 RING_HALF_M = 3.0
+PLATFORM_HALF_M = RING_HALF_M + 0.5  # the canvas's edge: the ring stands on a platform this wide (half-size)
+HALL_FLOOR_Z_M = -1.0  # the hall's floor, below the canvas (z = 0): where people outside the ring stand
 ROPE_HEIGHTS_M = (0.45, 0.85, 1.25)
 GLOVE_RADIUS_M = 0.065
 PART_JOINTS = {  # skin part -> SMPL joints whose dominant-weight faces it takes
@@ -27,14 +31,30 @@ PART_JOINTS = {  # skin part -> SMPL joints whose dominant-weight faces it takes
     "shoes": ("left_ankle", "right_ankle", "left_foot", "right_foot"),
     "hands": ("left_wrist", "right_wrist", "left_hand", "right_hand"),
 }
+OUTFIT_PART_JOINTS = {  # clothed person: skin part -> SMPL joints (short sleeves: the forearms are skin)
+    "shirt": ("spine1", "spine2", "spine3", "left_collar", "right_collar", "left_shoulder", "right_shoulder"),
+    "trousers": ("pelvis", "left_hip", "right_hip", "left_knee", "right_knee"),
+    "shoes": ("left_ankle", "right_ankle", "left_foot", "right_foot"),
+}
 CORNER_COLOURS = ((0.75, 0.1, 0.1, 1.0), (0.1, 0.2, 0.75, 1.0))
 SKIN_TONES = ((0.86, 0.67, 0.52, 1.0), (0.45, 0.30, 0.20, 1.0), (0.70, 0.52, 0.38, 1.0), (0.93, 0.76, 0.62, 1.0))
 
 
 @dataclass(frozen=True)
+class Outfit:
+    """Clothes of a person who is not a boxer: RGBA colours of shirt, trousers and shoes (parts by
+    :data:`OUTFIT_PART_JOINTS`; the rest is skin)."""
+
+    shirt: tuple[float, float, float, float]
+    trousers: tuple[float, float, float, float]
+    shoes: tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
 class BoxerLook:
-    """Rest mesh of one boxer: ``vertices`` (V, 3) m canonical, ``faces`` (F, 3), ``weights`` (V, 24),
-    ``rest_joints`` (24, 3) m; ``corner`` 0 red / 1 blue; ``skin_tone`` index."""
+    """Rest mesh of one person: ``vertices`` (V, 3) m canonical, ``faces`` (F, 3), ``weights`` (V, 24),
+    ``rest_joints`` (24, 3) m; ``corner`` 0 red / 1 blue (boxers); ``skin_tone`` index; ``outfit`` the clothes of
+    a person who is not a boxer (None: a boxer in corner colours, with gloves)."""
 
     vertices: np.ndarray
     faces: np.ndarray
@@ -42,19 +62,21 @@ class BoxerLook:
     rest_joints: np.ndarray
     corner: int
     skin_tone: int
+    outfit: Outfit | None = None
 
 
-def _part_of_faces(faces: np.ndarray, weights: np.ndarray) -> np.ndarray:
+def _part_of_faces(faces: np.ndarray, weights: np.ndarray, part_joints: dict[str, tuple[str, ...]] = PART_JOINTS,
+                   default: str = "body") -> np.ndarray:
     dominant = np.argmax(weights, axis=1)
     face_dom = dominant[faces]  # (F, 3)
-    names = np.array(["body"] * len(SMPL24), dtype=object)
-    for part, joints in PART_JOINTS.items():
+    names = np.array([default] * len(SMPL24), dtype=object)
+    for part, joints in part_joints.items():
         for j in joints:
             names[SMPL24.index(j)] = part
     labels = names[face_dom]
     # a face belongs to a part when at least two of its corners do (smooth part borders)
-    out = np.full(len(faces), "body", dtype=object)
-    for part in PART_JOINTS:
+    out = np.full(len(faces), default, dtype=object)
+    for part in part_joints:
         out[(labels == part).sum(axis=1) >= 2] = part
     return out
 
@@ -63,19 +85,27 @@ def _add_boxer(spec: mujoco.MjSpec, person: int, look: BoxerLook) -> None:
     prefix = f"p{person}_"
     for j, name in enumerate(SMPL24):
         body = spec.worldbody.add_body(name=prefix + name, mocap=True, pos=look.rest_joints[j])
-        if name in ("left_hand", "right_hand"):
+        if name in ("left_hand", "right_hand") and look.outfit is None:
             side = 1.0 if name.startswith("left") else -1.0
             body.add_geom(name=f"{prefix}glove_{name[0]}", type=mujoco.mjtGeom.mjGEOM_ELLIPSOID,
                           size=[GLOVE_RADIUS_M * 1.1, GLOVE_RADIUS_M * 0.9, GLOVE_RADIUS_M],
                           pos=[side * 0.03, 0.0, 0.0], material=f"{prefix}gloves", contype=0, conaffinity=0)
-    colour = CORNER_COLOURS[look.corner % 2]
-    materials = {"body": SKIN_TONES[look.skin_tone % len(SKIN_TONES)], "trunks": colour,
-                 "shoes": (0.08, 0.08, 0.08, 1.0) if look.corner % 2 == 0 else (0.9, 0.9, 0.9, 1.0),
-                 "hands": colour}
-    for part, rgba in materials.items():
-        spec.add_material(name=f"{prefix}{part}", rgba=rgba, specular=0.2, shininess=0.3)
-    spec.add_material(name=f"{prefix}gloves", rgba=colour, specular=0.5, shininess=0.6)
-    part_of = _part_of_faces(look.faces, look.weights)
+    skin = SKIN_TONES[look.skin_tone % len(SKIN_TONES)]
+    if look.outfit is None:
+        colour = CORNER_COLOURS[look.corner % 2]
+        materials = {"body": skin, "trunks": colour,
+                     "shoes": (0.08, 0.08, 0.08, 1.0) if look.corner % 2 == 0 else (0.9, 0.9, 0.9, 1.0),
+                     "hands": colour}
+        for part, rgba in materials.items():
+            spec.add_material(name=f"{prefix}{part}", rgba=rgba, specular=0.2, shininess=0.3)
+        spec.add_material(name=f"{prefix}gloves", rgba=colour, specular=0.5, shininess=0.6)
+        part_of = _part_of_faces(look.faces, look.weights)
+    else:
+        o = look.outfit
+        materials = {"skin": skin, "shirt": o.shirt, "trousers": o.trousers, "shoes": o.shoes}
+        for part, rgba in materials.items():
+            spec.add_material(name=f"{prefix}{part}", rgba=rgba, specular=0.15, shininess=0.2)
+        part_of = _part_of_faces(look.faces, look.weights, OUTFIT_PART_JOINTS, "skin")
     for part in materials:
         faces = look.faces[part_of == part]
         if len(faces) == 0:
@@ -113,10 +143,10 @@ def _add_ring(spec: mujoco.MjSpec) -> None:
     spec.add_material(name="rope", rgba=[0.9, 0.9, 0.92, 1], specular=0.3)
     spec.add_material(name="pad_red", rgba=list(CORNER_COLOURS[0]))
     spec.add_material(name="pad_blue", rgba=list(CORNER_COLOURS[1]))
-    half = RING_HALF_M + 0.5
+    half = PLATFORM_HALF_M
     wb.add_geom(name="canvas", type=mujoco.mjtGeom.mjGEOM_BOX, size=[half, half, 0.5], pos=[0, 0, -0.5],
                 material="canvas")
-    wb.add_geom(name="hall_floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[20, 20, 0.1], pos=[0, 0, -1.0],
+    wb.add_geom(name="hall_floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[20, 20, 0.1], pos=[0, 0, HALL_FLOOR_Z_M],
                 material="hall")
     for i, (x, y) in enumerate(((1, 1), (-1, 1), (-1, -1), (1, -1))):
         r = RING_HALF_M + 0.15
@@ -154,7 +184,8 @@ def opencv_to_mujoco(R_world_to_cam: np.ndarray) -> np.ndarray:
 
 def build_scene(looks: tuple[BoxerLook, ...], cameras: tuple[SceneCamera, ...],
                 offscreen_size: tuple[int, int]) -> mujoco.MjModel:
-    """Compile the ring with the boxers and cameras; ``offscreen_size`` (w, h) px bounds the rendered images."""
+    """Compile the ring with the people (``looks``, person index = position) and cameras; ``offscreen_size``
+    (w, h) px bounds the rendered images."""
     spec = mujoco.MjSpec()
     spec.visual.global_.offwidth = int(offscreen_size[0])
     spec.visual.global_.offheight = int(offscreen_size[1])
@@ -176,7 +207,7 @@ def build_scene(looks: tuple[BoxerLook, ...], cameras: tuple[SceneCamera, ...],
 
 
 def person_of_geom(model: mujoco.MjModel) -> dict[tuple[int, int], int]:
-    """(objtype, objid) of every rendered object that belongs to a boxer -> person index."""
+    """(objtype, objid) of every rendered object that belongs to a person -> person index."""
     out: dict[tuple[int, int], int] = {}
     for g in range(model.ngeom):
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
