@@ -20,6 +20,7 @@ include: "workflow/rules/keypoints2d.smk"
 include: "workflow/rules/pose2d.smk"
 include: "workflow/rules/checks2d.smk"  # the 2D checks, beside association
 include: "workflow/rules/reconstruct.smk"
+include: "workflow/rules/segments.smk"  # long bouts as time segments (fit, physics)
 include: "workflow/rules/fit.smk"
 include: "workflow/rules/ground.smk"
 include: "workflow/rules/physics.smk"

@@ -10,6 +10,9 @@ camera_sets:
 # Camera sets the physics stage (MuJoCo humanoids + iLQR tracking, ~10 s CPU per bout-second) runs on.
 physics_camsets: [all]
 
+# Long bouts run as time segments (one fit and one physics job each), joined over the overlap.
+segments: {length_s: 20.0, overlap_s: 2.0}
+
 # Synthetic bouts generated into resources/synth/{bout}/ (the embedded demo); the sheet lists them like real ones.
 synthetic:
   demo01: {seed: 1, seconds: 8.0, fps: 30, n_cameras: 4, width: 640, height: 480}

@@ -78,7 +78,7 @@ def planned_job_wildcards(workdir: Path) -> dict[str, list[dict[str, str]]]:
     """Rule -> the wildcards of each of its jobs in a dry run ({} when nothing is to be done)."""
     out = run_snakemake(workdir, "-n").stdout
     jobs: dict[str, list[dict[str, str]]] = {}
-    for rule, body in re.findall(r"^(?:local)?rule (\w+):\n((?:[ \t]+.*\n?)*)", out, re.M):
+    for rule, body in re.findall(r"^(?:local)?(?:rule|checkpoint) (\w+):\n((?:[ \t]+.*\n?)*)", out, re.M):
         found = re.search(r"^\s+wildcards: (.*)$", body, re.M)
         pairs = (item.split("=", 1) for item in found.group(1).split(", ")) if found else ()
         jobs.setdefault(rule, []).append(dict(pairs))

@@ -48,8 +48,10 @@ def _planned(workdir: Path) -> tuple[dict[str, int], set[str]]:
 
 
 # From the triangulation on: what a change there re-runs (the floor and physics on the camera set physics runs on).
-FROM_TRIANGULATION = {"triangulate": 4, "ground": 2, "fit": 4, "physics": 2, "qa": 4, "export": 4, "dataset_table": 10,
-                      "all": 1}
+# The segment plan (a checkpoint) re-runs with the triangulation, so a dry run cannot list the segment jobs yet: the
+# joins (rules fit and physics) wait for it.
+FROM_TRIANGULATION = {"triangulate": 4, "segment_plan": 4, "fit_shape": 4, "ground": 2, "fit": 4, "physics": 2,
+                      "qa": 4, "export": 4, "dataset_table": 10, "all": 1}
 FROM_TRIANGULATION_TABLES = _dataset_tables(("joints3d", "smpl_fit", "physics"))
 
 
@@ -82,11 +84,13 @@ LIBRARY_EDITS = {
     "associate/stage.py": ({"associate": 4, **FROM_TRIANGULATION, "dataset_table": 14},
                            FROM_TRIANGULATION_TABLES | _dataset_tables(("association",))),
     "triangulate/metrics.py": (FROM_TRIANGULATION, FROM_TRIANGULATION_TABLES),
-    "fit/stage.py": ({"fit": 4, "physics": 2, "qa": 4, "export": 4, "dataset_table": 6, "all": 1},
+    "fit/stage.py": ({"fit_shape": 4, "fit_segment": 4, "fit": 4, "physics_segment": 2, "physics": 2, "qa": 4,
+                      "export": 4, "dataset_table": 6, "all": 1},  # one segment per bout x camera set
                      _dataset_tables(("smpl_fit", "physics"))),
-    "ground/plane.py": ({"ground": 2, "physics": 2, "qa": 2, "export": 2, "dataset_table": 2, "all": 1},
+    "ground/plane.py": ({"ground": 2, "physics_segment": 2, "physics": 2, "qa": 2, "export": 2, "dataset_table": 2,
+                         "all": 1},
                         _dataset_tables(("physics",), pairs=("b1/pair", "b2/pair"))),
-    "physics/io.py": ({"physics": 2, "qa": 2, "export": 2, "dataset_table": 2, "all": 1},
+    "physics/io.py": ({"physics_segment": 2, "physics": 2, "qa": 2, "export": 2, "dataset_table": 2, "all": 1},
                       _dataset_tables(("physics",), pairs=("b1/pair", "b2/pair"))),
     "qa/report.py": ({"qa": 4, "all": 1}, set()),
     "qa/static/viewer.js": ({"qa": 4, "all": 1}, set()),  # the viewer the QA pages inline
@@ -127,7 +131,8 @@ def test_adding_a_bout_runs_only_that_bout(finished_run, tiny_synthetic_bout):
     jobs = planned_job_wildcards(workdir)
     assert {rule: len(w) for rule, w in jobs.items()} == {
         "ingest": 1, "keypoints_from_ground_truth": 3, "checks_2d": 2, "associate": 2, "triangulate": 2, "ground": 1,
-        "fit": 2, "physics": 1, "qa": 2, "export": 2, "dataset_table": 13, "all": 1}
+        "segment_plan": 2, "fit_shape": 2, "fit": 2, "physics": 1, "qa": 2, "export": 2, "dataset_table": 13,
+        "all": 1}  # the segment jobs: planned once the segment plan (a checkpoint) has run
     assert {w["bout"] for rule, ws in jobs.items() if rule != "all" for w in ws} == {"b3"}
 
 

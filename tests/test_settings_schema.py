@@ -14,6 +14,7 @@ from ringcap.fit import FitSettings
 from ringcap.ground import GroundSettings
 from ringcap.pose2d import PoseSettings
 from ringcap.qa.settings import QASettings
+from ringcap.segments import SegmentSettings
 from ringcap.settings import parse_settings, settings_defaults
 from ringcap.track import TrackStageSettings
 from ringcap.triangulate.noise import NoiseSettings
@@ -23,7 +24,7 @@ SCHEMA = load_schema(Path(__file__).resolve().parents[1] / "workflow" / "schemas
 SECTIONS = {"ingest": IngestSettings, "noise2d": NoiseSettings, "association": AssociationSettings,
             "triangulation": TriangulationSettings, "qa": QASettings, "export": ExportSettings,
             "fit": FitSettings, "tracking": TrackStageSettings, "pose2d": PoseSettings, "physics": PhysicsSettings,
-            "ground": GroundSettings}
+            "ground": GroundSettings, "segments": SegmentSettings}
 
 
 def schema_defaults(section):

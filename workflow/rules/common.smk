@@ -1,5 +1,6 @@
 # Config and sheet validation, camera sets, wildcard constraints and the path helpers every rule uses.
 
+import json
 import re
 from pathlib import Path
 
@@ -95,6 +96,9 @@ def stage_benchmarks(wildcards):
     cameras = camset_cameras(wildcards)
     files = {stage.name: stage.benchmark_paths(bout, camset, cameras, BOUTS[bout].source2d, config)
              for stage in STAGES if _stage_defined(stage, bout)}
+    for name in ("fit", "physics"):  # stages joined from segments (segments.smk): their segment jobs count too
+        if files.get(name):
+            files[name] = files[name] + segment_benchmarks(name, wildcards)
     return {name: paths for name, paths in files.items() if paths}
 
 
@@ -126,3 +130,28 @@ def ground_foot_inputs(wildcards):
     return {"feet": [f"results/feet2d/{wildcards.bout}/{c}.parquet" for c in camset_cameras(wildcards)],
             "association": f"results/associate/{wildcards.bout}/{wildcards.camset}.parquet",
             "calibration": f"results/ingest/{wildcards.bout}/calibration.json"}
+
+
+SEGMENT_DIR = "results/segments/{bout}/{camset}"  # segments.smk: plan, shape and per-segment fits and physics
+
+
+def segment_indices(wildcards):
+    """The segment numbers of this bout x camera set (its plan, the checkpoint's output)."""
+    plan = checkpoints.segment_plan.get(bout=wildcards.bout, camset=wildcards.camset).output.plan
+    with open(plan, encoding="utf-8") as fh:
+        return list(range(len(json.load(fh)["segments"])))
+
+
+def segment_files(pattern):
+    """An input function: ``pattern`` (with {bout}, {camset}, {segment}) for every segment of the plan."""
+    return lambda wc: [pattern.format(bout=wc.bout, camset=wc.camset, segment=i) for i in segment_indices(wc)]
+
+
+def segment_benchmarks(stage, wildcards):
+    """The benchmark files of a stage's segment jobs (QA's seconds of stages fit and physics include them)."""
+    per_segment = {"fit": ["benchmarks/fit_segment/{bout}/{camset}/{segment}.tsv"],
+                   "physics": ["benchmarks/physics_segment/{bout}/{camset}/{segment}.tsv"]}[stage]
+    once = {"fit": ["benchmarks/segment_plan/{bout}/{camset}.tsv", "benchmarks/fit_shape/{bout}/{camset}.tsv"],
+            "physics": []}[stage]
+    files = [p.format(bout=wildcards.bout, camset=wildcards.camset) for p in once]
+    return files + [f for p in per_segment for f in segment_files(p)(wildcards)]

@@ -1,5 +1,6 @@
 # Physics per bout x camera set: generate the MuJoCo humanoids from the fit's shapes (MJCF written beside the
 # result), track the SMPL fit with the multi-person iLQR controller, report plausibility metrics into QA.
+# The tracking runs per segment (physics_segment, segments.smk); this rule joins the segments and measures them.
 
 
 rule physics:
@@ -8,6 +9,8 @@ rule physics:
         fit="results/fit/{bout}/{camset}.parquet",
         ground="results/ground/{bout}/{camset}.json",  # the floor frame the simulation runs in
         manifest="results/ingest/{bout}/manifest.json",
+        plan=f"{SEGMENT_DIR}/plan.json",
+        segments=segment_files(f"{SEGMENT_DIR}/physics/{{segment}}.npz"),
     output:
         motion="results/physics/{bout}/{camset}.parquet",
         mjcf="results/physics/{bout}/{camset}.xml",
@@ -21,7 +24,7 @@ rule physics:
         "logs/physics/{bout}/{camset}.log",
     benchmark:
         "benchmarks/physics/{bout}/{camset}.tsv"
-    threads: 2
+    threads: 1  # a join: the segments' jobs do the work
     resources:
         mem_mb=3000,
     conda:

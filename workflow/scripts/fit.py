@@ -1,37 +1,42 @@
-"""Adapter: fit SMPL to one camera set's triangulated joints and 2D keypoints; write the fit and its metrics."""
+"""Adapter: join one camera set's segment fits into the bout's fit; write it and its metrics."""
 
 import json
 from pathlib import Path
 
 from ringcap.associate import read_association
 from ringcap.body import load_body_model
-from ringcap.fit import FitSettings, SMPLFit, fit_bout, fit_diagnostics, fit_metrics, load_priors
+from ringcap.fit import FitSettings, SMPLFit, fit_diagnostics, fit_metrics
 from ringcap.fit.inputs import read_joints3d
+from ringcap.fit.join import join_fits, read_segment_fit, shape_from_json
 from ringcap.io import ground_truth as gt
 from ringcap.io.atomic import write_text
 from ringcap.io.calibration import read_calibration
 from ringcap.io.keypoints2d import read_camera_set
 from ringcap.io.parquet import config_hash, write_table
 from ringcap.logs import job_logging
+from ringcap.segments import SegmentPlan
 from ringcap.settings import parse_settings
 
 wc = snakemake.wildcards
 with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.camset!r}"):
     settings = parse_settings(FitSettings, snakemake.params.settings, "fit")
     manifest = json.loads(open(snakemake.input.manifest, encoding="utf-8").read())
+    plan = SegmentPlan.from_json(json.loads(open(snakemake.input.plan, encoding="utf-8").read()), snakemake.input.plan)
+    shape = shape_from_json(json.loads(open(snakemake.input.shape, encoding="utf-8").read()), snakemake.input.shape)
     rig = read_calibration(snakemake.input.calibration, "opencv_json").subset(snakemake.params.cameras)
     body = load_body_model(settings.body_model_path, settings.gender)
-    joints = read_joints3d(snakemake.input.joints3d)
-    keypoints, association = read_camera_set(snakemake.input.keypoints), read_association(snakemake.input.association)
-    fit = fit_bout(joints, keypoints, association, rig, body, load_priors(settings.gmm_path, settings.vposer_path),
-                   settings, manifest["fps"], bout=wc.bout)
+    pieces = [read_segment_fit(path, bout=wc.bout) for path in snakemake.input.segments]
+    fit = join_fits(pieces, plan, shape, body, settings, bout=wc.bout)
     write_table(fit.to_table(), snakemake.output.fit, kind="smpl_fit",
                 extra={**SMPLFit.table_metadata(body.name), "bout": wc.bout, "camset": wc.camset,
-                       "cameras": list(rig.names), "fps": manifest["fps"],
+                       "cameras": list(rig.names), "fps": manifest["fps"], "segments": len(plan),
                        "config_hash": config_hash(snakemake.params.settings)})
+    joints = read_joints3d(snakemake.input.joints3d)
+    keypoints, association = read_camera_set(snakemake.input.keypoints), read_association(snakemake.input.association)
     truth = Path(snakemake.params.ground_truth) if snakemake.params.ground_truth else None
     tables = ((gt.read_ground_truth(truth / "smpl.parquet", gt.KIND_SMPL),
                gt.read_ground_truth(truth / "joints3d.parquet", gt.KIND_JOINTS3D)) if truth else (None, None))
     metrics = {**fit_metrics(fit, *tables, body, joints, fps_hz=manifest["fps"]),
-               **fit_diagnostics(fit, joints, keypoints, association, rig, settings, bout=wc.bout)}
+               **fit_diagnostics(fit, joints, keypoints, association, rig, settings, bout=wc.bout),
+               "segments": {"count": len(plan), "overlap_frames": plan.overlap_frames}}
     write_text(snakemake.output.metrics, json.dumps(metrics, indent=1))

@@ -1,23 +1,23 @@
-"""Adapter: track one camera set's SMPL fit with the physics humanoids; write motion, MJCF and metrics."""
+"""Adapter: join one camera set's physics segments into the bout's motion; write motion, MJCF and metrics."""
 
 import json
 import os
 import time
 
-# Snakemake exports OMP/OPENBLAS_NUM_THREADS = the rule's threads, which the tracker already spends on one Python
-# thread per person: BLAS threads on its small matrices would oversubscribe the cores (measured: 4.4x slower).
+# Snakemake exports OMP/OPENBLAS_NUM_THREADS = the rule's threads: BLAS threads on the small matrices of the
+# forward kinematics and metrics would oversubscribe the cores (the tracker itself runs in physics_segment.py).
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_var] = "1"
 
-import numpy as np  # noqa: E402
-
 from ringcap.body import load_body_model  # noqa: E402
-from ringcap.ground import floor_frame, world_to_floor_of  # noqa: E402
 from ringcap.io.atomic import write_text  # noqa: E402
 from ringcap.io.parquet import config_hash, write_table  # noqa: E402
 from ringcap.logs import job_logging  # noqa: E402
-from ringcap.physics import KIND, PhysicsSettings, build_bout_model, physics_metrics, to_table, track_bout  # noqa
-from ringcap.physics.io import read_fit, read_ground_truth_smpl24  # noqa: E402
+from ringcap.physics import KIND, PhysicsSettings, build_bout_model, physics_metrics, to_table  # noqa: E402
+from ringcap.physics.io import read_fit, read_ground_truth_smpl24, read_segment_result  # noqa: E402
+from ringcap.physics.join import join_results  # noqa: E402
+from ringcap.physics.stage import simulation_frame  # noqa: E402
+from ringcap.segments import SegmentPlan  # noqa: E402
 from ringcap.settings import parse_settings  # noqa: E402
 
 wc = snakemake.wildcards
@@ -25,30 +25,31 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
     start = time.perf_counter()
     settings = parse_settings(PhysicsSettings, snakemake.params.settings, "physics")
     manifest = json.loads(open(snakemake.input.manifest, encoding="utf-8").read())
+    plan = SegmentPlan.from_json(json.loads(open(snakemake.input.plan, encoding="utf-8").read()), snakemake.input.plan)
     ground = json.loads(open(snakemake.input.ground, encoding="utf-8").read())
-    world_to_floor = world_to_floor_of(ground, snakemake.input.ground)
-    if settings.floor_z_m is not None:  # the override: the horizontal plane z = floor_z_m, origin kept below
-        origin = -world_to_floor[:3, :3].T @ world_to_floor[:3, 3]
-        world_to_floor = floor_frame(np.array([0.0, 0.0, 1.0]), -settings.floor_z_m, origin)
+    world_to_floor = simulation_frame(ground, snakemake.input.ground, settings)
     fit = read_fit(snakemake.input.fit)
     model = build_bout_model(load_body_model(snakemake.params.body_model), fit, settings)
     write_text(snakemake.output.mjcf, model.to_xml())  # the humanoids of the floor frame (floor z = 0)
-    result = track_bout(model, fit, manifest["fps"], settings, bout=wc.bout, world_to_floor=world_to_floor)
+    pieces = [read_segment_result(path) for path in snakemake.input.segments]
+    result = join_results(pieces, plan, model, fit, world_to_floor, bout=wc.bout)
     floor = {"source": "physics.floor_z_m" if settings.floor_z_m is not None else ground["source"],
              "world_to_floor": world_to_floor.tolist(), "ground_json": snakemake.input.ground}
     write_table(to_table(result), snakemake.output.motion, kind=KIND,
                 extra={"bout": wc.bout, "camset": wc.camset, "fps": manifest["fps"], "units": "m, rad, N, mm",
                        "config_hash": config_hash(settings), "frame": "world (the calibration's)",
-                       "floor_frame": floor})
+                       "floor_frame": floor, "segments": len(plan)})
     gt = read_ground_truth_smpl24(snakemake.params.ground_truth, fit) if snakemake.params.ground_truth else None
-    metrics = physics_metrics(result, model, fit, gt, time.perf_counter() - start)
+    segments_wall_s = result.timings_s.pop("wall_s", 0.0)  # the segment jobs' own wall time, summed
+    metrics = physics_metrics(result, model, fit, gt, segments_wall_s + time.perf_counter() - start)
+    metrics["segments"] = {"count": len(plan), "overlap_frames": plan.overlap_frames}
     metrics["floor"] = {**floor, **{key: ground.get(key) for key in (
         "normal", "offset_m", "tilt_deg", "inlier_fraction", "residual_mm", "inconsistent_persons", "warnings")}}
     for pid, feet in ground.get("persons", {}).items():  # the ground stage's verdict on each person's feet
         if pid in metrics["per_person"]:
             metrics["per_person"][pid]["ground_foot_height_median_mm"] = feet["foot_height_median_mm"]
             metrics["per_person"][pid]["feet_consistent_with_floor"] = feet["consistent"]
-    log.info("physics: %d frames, mpjpe_ref %.1f mm, falls %d; per person %s", metrics["frames"],
-             metrics["mpjpe_ref_mm"], metrics["falls"],
+    log.info("physics: %d frames in %d segment(s), mpjpe_ref %.1f mm, falls %d; per person %s", metrics["frames"],
+             len(plan), metrics["mpjpe_ref_mm"], metrics["falls"],
              {p: (v["mpjpe_ref_mm"], v["reference_correction_mm"]) for p, v in metrics["per_person"].items()})
     write_text(snakemake.output.metrics, json.dumps(metrics, indent=1))

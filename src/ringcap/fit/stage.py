@@ -5,6 +5,8 @@ the triangulation's frame grid -> shape pass: the staged schedule on ``shape_fra
 person, without L_smooth, gives beta (shared over the bout) -> pose pass: windows of ``chunk_frames`` frames that
 overlap by ``overlap_frames``, each initialised from the triangulated torso (root) and the previous window, fitted
 with beta held, cross-faded over the overlap -> joints from the body model. Memory is bounded by the window.
+:func:`fit_bout` runs both passes; the workflow runs :func:`fit_shape` once per bout and :func:`fit_poses` once
+per time segment (:mod:`ringcap.segments`), joined by :func:`ringcap.fit.join.join_fits`.
 
 World frame: the fit computes in the rig's frame (:func:`rig_frame`) and maps its result back, and nothing in it
 assumes the world's z is up or the floor at z = 0 (the root is optimised in the body's own axes, see
@@ -14,7 +16,7 @@ assumes the world's z is up or the floor at z = 0 (the root is optimised in the 
 from __future__ import annotations
 
 import warnings
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
@@ -30,6 +32,7 @@ from ringcap.fit.priors import Priors
 from ringcap.fit.result import SMPLFit
 from ringcap.fit.settings import FitSettings
 from ringcap.io.keypoints2d import Keypoints2D
+from ringcap.segments import crossfade_weights
 from ringcap.triangulate.stage import Joints3D, Source
 
 N_JOINTS = 17
@@ -40,14 +43,7 @@ def _observations(joints3d: Joints3D, keypoints: Keypoints2D, association: Assoc
                   settings: FitSettings, bout: str | None) -> WindowData:
     """The whole bout as one :class:`WindowData` (P, T) on the triangulation's frames and persons."""
     n_t, n_p = len(joints3d.frame), len(joints3d.person_id)
-    source = joints3d.source
-    conf3 = np.select([source == Source.TRIANGULATED, source == Source.SPLINE, source == Source.EKF],
-                      [settings.confidence_triangulated, settings.confidence_spline, settings.confidence_ekf], 0.0)
-    # A joint triangulated from few views has no redundancy (its 2D term already holds all its evidence) and a
-    # weak depth: its 3D confidence grows with the views up to views_full_confidence.
-    redundancy = np.clip((joints3d.n_views - 1) / max(settings.views_full_confidence - 1, 1), 0.0, 1.0)
-    conf3 = np.where(source == Source.TRIANGULATED, conf3 * redundancy, conf3)
-    conf3 = np.where(np.isfinite(joints3d.points).all(axis=-1), conf3, 0.0)
+    conf3 = _confidence_3d(joints3d, settings)
     xy = np.full((len(rig), n_t, n_p, N_JOINTS, 2), np.nan)
     conf2 = np.zeros((len(rig), n_t, n_p, N_JOINTS))
     if len(association):
@@ -71,6 +67,18 @@ def _observations(joints3d: Joints3D, keypoints: Keypoints2D, association: Assoc
     scale = _pixel_scale(joints3d.points, rig, settings.reference_px_per_m)
     return WindowData(np.moveaxis(joints3d.points, 0, 1), np.moveaxis(conf3, 0, 1), np.moveaxis(und, 1, 2),
                       np.moveaxis(conf2, 1, 2), rig.projection_matrices(), np.moveaxis(scale, 1, 2))
+
+
+def _confidence_3d(joints3d: Joints3D, settings: FitSettings) -> np.ndarray:
+    """(T, P, 17) confidence of each triangulated joint as a 3D target (by its source, 0 where missing)."""
+    source = joints3d.source
+    conf3 = np.select([source == Source.TRIANGULATED, source == Source.SPLINE, source == Source.EKF],
+                      [settings.confidence_triangulated, settings.confidence_spline, settings.confidence_ekf], 0.0)
+    # A joint triangulated from few views has no redundancy (its 2D term already holds all its evidence) and a
+    # weak depth: its 3D confidence grows with the views up to views_full_confidence.
+    redundancy = np.clip((joints3d.n_views - 1) / max(settings.views_full_confidence - 1, 1), 0.0, 1.0)
+    conf3 = np.where(source == Source.TRIANGULATED, conf3 * redundancy, conf3)
+    return np.where(np.isfinite(joints3d.points).all(axis=-1), conf3, 0.0)
 
 
 def _pixel_scale(points: np.ndarray, rig: Rig, reference_px_per_m: float | None) -> np.ndarray:
@@ -147,9 +155,7 @@ def _blend_into(full: WindowParams, part: WindowParams, start: int, overlap: int
     The root orientation is cross-faded along the rotation from the old to the new one (the same fade in any world
     frame; a linear fade of world axis-angle vectors is not), the body pose and translation linearly."""
     n = part.global_orient.shape[1]
-    ramp = np.ones(n)
-    if overlap > 0:
-        ramp[:overlap] = np.arange(1, overlap + 1) / (overlap + 1)
+    ramp = crossfade_weights(n, overlap)
     for name in ("body_pose", "transl"):
         old, new = getattr(full, name)[:, start:start + n], getattr(part, name)
         w = ramp.reshape((1, n) + (1,) * (new.ndim - 2))
@@ -219,54 +225,136 @@ def _params_to_world(body: BodyModelData, params: WindowParams, rot: np.ndarray,
     return WindowParams(params.betas, go, params.body_pose, tr, params.stage_terms)
 
 
+@dataclass(frozen=True, eq=False)
+class ShapeFit:
+    """The shape pass's result: person_id (P,) int64, betas (P, S) (shared by every frame and segment of the bout),
+    loss_terms: stage name -> (P, len(ringcap.fit.optimise.TERMS)) each person's weighted terms at its end."""
+
+    person_id: np.ndarray
+    betas: np.ndarray
+    loss_terms: dict[str, np.ndarray]
+
+
+def _check_inputs(joints3d: Joints3D, fps_hz: float, bout: str | None) -> None:
+    if not fps_hz > 0:
+        raise StageError(f"fps must be > 0, got {fps_hz}", bout=bout)
+    if len(joints3d.frame) == 0 or len(joints3d.person_id) == 0:
+        raise StageError("the triangulation holds no frame or no person to fit", bout=bout)
+
+
+def _frames_of(joints3d: Joints3D, association: Association, first: int, stop: int
+               ) -> tuple[Joints3D, Association]:
+    """The triangulation's frames ``first .. stop - 1`` (bout frame numbers) and the association's rows on them."""
+    keep = (joints3d.frame >= first) & (joints3d.frame < stop)
+    sub = replace(joints3d, frame=joints3d.frame[keep], points=joints3d.points[keep],
+                  reproj_error_px=joints3d.reproj_error_px[keep], views_used=joints3d.views_used[keep],
+                  source=joints3d.source[keep])
+    return sub, association.select((association.frame >= first) & (association.frame < stop))
+
+
+class _FitFrame:
+    """What the shape and pose passes share: the reduced body, the rate-scaled settings and the rig frame."""
+
+    def __init__(self, rig: Rig, body: BodyModelData, settings: FitSettings, fps_hz: float) -> None:
+        dtype = torch.float64 if settings.double_precision else torch.float32
+        self.fit_body = reduced_body(body, settings.smooth_vertices, dtype)
+        self.n_betas = min(settings.num_betas, body.num_betas)
+        self.settings = settings.at_frame_rate((fps_hz / settings.smooth_reference_fps) ** 2)
+        self.rot, self.origin = rig_frame(rig)
+        self.rig = _rig_in_frame(rig, self.rot, self.origin)
+
+    def observations(self, joints3d: Joints3D, keypoints: Keypoints2D, association: Association,
+                     settings: FitSettings, bout: str | None) -> WindowData:
+        local = replace(joints3d, points=(joints3d.points - self.origin) @ self.rot.T)
+        return _observations(local, keypoints, association, self.rig, settings, bout)
+
+
+def fit_shape(joints3d: Joints3D, keypoints: Keypoints2D, association: Association, rig: Rig, body: BodyModelData,
+              priors: Priors, settings: FitSettings, fps_hz: float, *, bout: str | None = None) -> ShapeFit:
+    """The shape pass: beta per person from ``settings.shape_frames`` well-triangulated frames spread over the
+    whole bout (the staged schedule without L_smooth). Arguments as :func:`fit_bout`'s. Only the picked frames'
+    observations are gathered, so memory does not grow with the bout."""
+    _check_inputs(joints3d, fps_hz, bout)
+    frame = _FitFrame(rig, body, settings, fps_hz)
+    triangulated = np.moveaxis((joints3d.source == Source.TRIANGULATED).sum(-1), 0, 1)  # (P, T)
+    picks = _shape_frames(np.moveaxis(_confidence_3d(joints3d, settings), 0, 1), triangulated,
+                          settings.shape_frames)
+    used = np.unique(picks)  # the picked frames as a (sparse) grid of their own
+    sub = replace(joints3d, frame=joints3d.frame[used], points=joints3d.points[used],
+                  reproj_error_px=joints3d.reproj_error_px[used], views_used=joints3d.views_used[used],
+                  source=joints3d.source[used])
+    assoc = association.select(np.isin(association.frame, sub.frame))
+    shape_data = _take(frame.observations(sub, keypoints, assoc, settings, bout), np.searchsorted(used, picks))
+    shape_init = _initial(body, np.zeros((len(joints3d.person_id), frame.n_betas)), shape_data.target_3d)
+    shape_fit = fit_window(frame.fit_body, priors, shape_data, shape_init, frame.settings, smooth=False)
+    return ShapeFit(joints3d.person_id.astype(np.int64), shape_fit.betas, shape_fit.stage_terms)
+
+
+def fit_poses(joints3d: Joints3D, keypoints: Keypoints2D, association: Association, rig: Rig, body: BodyModelData,
+              priors: Priors, settings: FitSettings, fps_hz: float, shape: ShapeFit,
+              frames: tuple[int, int] | None = None, *, bout: str | None = None) -> SMPLFit:
+    """The pose pass with the shape's betas held, over bout frames ``frames`` = (first, stop) (None: the whole
+    triangulation): windows of ``chunk_frames`` overlapping by ``overlap_frames``, cross-faded -- the whole bout's
+    windows, clipped to the range, so that a segment fits the frames it holds in the windows the whole bout would
+    (placed anew at each segment, 1.0 s and 1.5 s segments had differed by up to 3.8 mm per frame outside the
+    seams: LBFGS stops short of convergence, and where a window lies matters; tests/test_segments.py). Returns the
+    fit on the triangulation's frames in that range (every person of the triangulation, NaN where absent); its
+    ``loss_terms["pose"]`` are frame-weighted means over the windows."""
+    _check_inputs(joints3d, fps_hz, bout)
+    if not np.array_equal(shape.person_id, joints3d.person_id):
+        raise StageError(f"the shape fit's persons {shape.person_id.tolist()} are not the triangulation's "
+                         f"{joints3d.person_id.tolist()}", bout=bout)
+    grid = windows(len(joints3d.frame), settings.chunk_frames, settings.overlap_frames)  # the bout's windows
+    offset = 0
+    if frames is not None:
+        offset = int(np.searchsorted(joints3d.frame, frames[0]))
+        joints3d, association = _frames_of(joints3d, association, *frames)
+        if len(joints3d.frame) == 0:
+            raise StageError(f"the triangulation has no frame in {frames[0]}..{frames[1] - 1}", bout=bout)
+    frame = _FitFrame(rig, body, settings, fps_hz)
+    data = frame.observations(joints3d, keypoints, association, settings, bout)
+    n_t = data.target_3d.shape[1]
+    betas = shape.betas
+    full = _initial(body, betas, data.target_3d)
+    previous_stop = 0
+    pose_terms: dict[str, np.ndarray] = {}
+    # The bout's windows clipped to these frames: a segment's windows are the whole bout's wherever it holds them.
+    own = [(max(a - offset, 0), min(b - offset, n_t)) for a, b in grid if b > offset and a < offset + n_t]
+    for start, stop in own:
+        init = WindowParams(betas, full.global_orient[:, start:stop].copy(), full.body_pose[:, start:stop].copy(),
+                            full.transl[:, start:stop].copy())
+        part = fit_window(frame.fit_body, priors, _slice(data, start, stop), init, frame.settings, fit_betas=False)
+        _blend_into(full, part, start, max(previous_stop - start, 0))
+        previous_stop = stop
+        for name, terms in part.stage_terms.items():  # per-frame means -> frame-weighted sums over windows
+            pose_terms[name] = pose_terms.get(name, 0.0) + terms * (stop - start) / n_t
+
+    full = _params_to_world(body, full, frame.rot, frame.origin)
+    present = np.moveaxis((joints3d.source != Source.MISSING).any(-1), 0, 1)  # (P, T)
+    return fit_from_params(frame.fit_body, joints3d.frame, joints3d.person_id, full, present, settings.chunk_frames,
+                           {"shape": shape.loss_terms, "pose": pose_terms})
+
+
+def fit_from_params(fit_body: FitBody, frames: np.ndarray, person_id: np.ndarray, params: WindowParams,
+                    present: np.ndarray, chunk: int, loss_terms: dict[str, dict[str, np.ndarray]]) -> SMPLFit:
+    """World-frame parameters (P, T) -> the :class:`SMPLFit` (T, P) with its joints from the body model, NaN where
+    ``present`` (P, T) is False."""
+    smpl24, coco17 = _forward_joints(fit_body, params, chunk)
+    t_first = lambda a: np.where(present.reshape(present.shape + (1,) * (a.ndim - 2)), a, np.nan).swapaxes(0, 1)  # noqa: E731
+    return SMPLFit(frames.astype(np.int64), person_id.astype(np.int64), params.betas,
+                   t_first(params.global_orient), t_first(params.body_pose), t_first(params.transl),
+                   t_first(smpl24), t_first(coco17), loss_terms=loss_terms)
+
+
 def fit_bout(joints3d: Joints3D, keypoints: Keypoints2D, association: Association, rig: Rig, body: BodyModelData,
              priors: Priors, settings: FitSettings, fps_hz: float, *, bout: str | None = None) -> SMPLFit:
-    """Fit SMPL (shared beta, per-frame pose and translation) to one bout's triangulated and 2D joints.
+    """Fit SMPL (shared beta, per-frame pose and translation) to one bout's triangulated and 2D joints: the shape
+    pass (:func:`fit_shape`) then the pose pass over the whole bout (:func:`fit_poses`).
 
     joints3d: the triangulation (T, P) grid; keypoints/association: the camera set's 2D detections and their
     persons (rows outside the grid are ignored); rig: the camera set's cameras (the cameras the association
     names). ``fps_hz`` scales L_smooth's per-frame differences to the settings' reference rate. Returns the fit on
     the triangulation's grid, NaN where the triangulation has no joint of a person.
     """
-    if not fps_hz > 0:
-        raise StageError(f"fps must be > 0, got {fps_hz}", bout=bout)
-    if len(joints3d.frame) == 0 or len(joints3d.person_id) == 0:
-        raise StageError("the triangulation holds no frame or no person to fit", bout=bout)
-    dtype = torch.float64 if settings.double_precision else torch.float32
-    fit_body = reduced_body(body, settings.smooth_vertices, dtype)
-    n_betas = min(settings.num_betas, body.num_betas)
-    rate = (fps_hz / settings.smooth_reference_fps) ** 2
-    settings_at_rate = settings.at_frame_rate(rate)
-    frame_rot, frame_origin = rig_frame(rig)
-    local = replace(joints3d, points=(joints3d.points - frame_origin) @ frame_rot.T)
-    data = _observations(local, keypoints, association, _rig_in_frame(rig, frame_rot, frame_origin), settings, bout)
-    n_p, n_t = data.target_3d.shape[:2]
-    triangulated = np.moveaxis((joints3d.source == Source.TRIANGULATED).sum(-1), 0, 1)  # (P, T)
-
-    # Shape pass: beta from well-triangulated frames spread over the bout.
-    picks = _shape_frames(data.confidence_3d, triangulated, settings.shape_frames)
-    shape_data = _take(data, picks)
-    shape_init = _initial(body, np.zeros((n_p, n_betas)), shape_data.target_3d)
-    shape_fit = fit_window(fit_body, priors, shape_data, shape_init, settings_at_rate, smooth=False)
-    betas = shape_fit.betas
-
-    # Pose pass: overlapping windows with beta held.
-    full = _initial(body, betas, data.target_3d)
-    previous_stop = 0
-    pose_terms: dict[str, np.ndarray] = {}
-    for start, stop in windows(n_t, settings.chunk_frames, settings.overlap_frames):
-        init = WindowParams(betas, full.global_orient[:, start:stop].copy(), full.body_pose[:, start:stop].copy(),
-                            full.transl[:, start:stop].copy())
-        part = fit_window(fit_body, priors, _slice(data, start, stop), init, settings_at_rate, fit_betas=False)
-        _blend_into(full, part, start, max(previous_stop - start, 0))
-        previous_stop = stop
-        for name, terms in part.stage_terms.items():  # per-frame means -> frame-weighted sums over windows
-            pose_terms[name] = pose_terms.get(name, 0.0) + terms * (stop - start) / n_t
-
-    full = _params_to_world(body, full, frame_rot, frame_origin)
-    smpl24, coco17 = _forward_joints(fit_body, full, settings.chunk_frames)
-    present = np.moveaxis((joints3d.source != Source.MISSING).any(-1), 0, 1)  # (P, T)
-    t_first = lambda a: np.where(present.reshape(present.shape + (1,) * (a.ndim - 2)), a, np.nan).swapaxes(0, 1)  # noqa: E731
-    return SMPLFit(joints3d.frame.astype(np.int64), joints3d.person_id.astype(np.int64), betas,
-                   t_first(full.global_orient), t_first(full.body_pose), t_first(full.transl), t_first(smpl24),
-                   t_first(coco17), loss_terms={"shape": shape_fit.stage_terms, "pose": pose_terms})
+    shape = fit_shape(joints3d, keypoints, association, rig, body, priors, settings, fps_hz, bout=bout)
+    return fit_poses(joints3d, keypoints, association, rig, body, priors, settings, fps_hz, shape, bout=bout)

@@ -1,4 +1,4 @@
-"""Reading the physics stage's inputs: the SMPL fit table and ground-truth SMPL-24 joints."""
+"""Reading the physics stage's inputs (the SMPL fit table, ground-truth SMPL-24 joints) and its segments' results."""
 
 from __future__ import annotations
 
@@ -9,7 +9,9 @@ import numpy as np
 import pyarrow.parquet as pq
 
 from ringcap.errors import StageError
+from ringcap.io.atomic import atomic_path
 from ringcap.io.ground_truth import KIND_JOINTS3D, fixed_list_to_numpy, read_ground_truth
+from ringcap.physics.mpc import PhysicsResult
 from ringcap.physics.reference import SmplSequence
 
 
@@ -39,3 +41,37 @@ def read_ground_truth_smpl24(directory: str | os.PathLike[str], fit: SmplSequenc
                 return None
             out[g, t] = joints[i]
     return out
+
+
+_SEGMENT_ARRAYS = ("frames", "person_ids", "qpos", "qvel", "ctrl", "joints", "capsules", "radii", "residual_force_n",
+                   "residual_torque_nm", "body_weight_n", "penetration_mm", "floor_penetration_mm", "n_contacts",
+                   "lost", "reference_joints", "world_to_floor", "present")
+
+
+def write_segment_result(path: str | os.PathLike[str], result: PhysicsResult) -> None:
+    """A segment's :class:`PhysicsResult` (world frame, as :func:`ringcap.physics.track_bout` returns it) -> an
+    ``.npz`` beside the bout's, written atomically; the per-frame before/after columns are not kept (the join
+    recomputes them on the joined motion)."""
+    arrays = {name: getattr(result, name) for name in _SEGMENT_ARRAYS if getattr(result, name) is not None}
+    arrays["fps"] = np.array(result.fps)
+    arrays["timing_names"] = np.array(sorted(result.timings_s))
+    arrays["timing_values"] = np.array([result.timings_s[k] for k in sorted(result.timings_s)], dtype=np.float64)
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+
+
+def read_segment_result(path: str | os.PathLike[str]) -> PhysicsResult:
+    """Inverse of :func:`write_segment_result`; :class:`StageError` naming the file when it is not one."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {name: data[name] for name in data.files}
+    except (OSError, ValueError) as exc:
+        raise StageError(f"cannot read the physics segment {os.fspath(path)!r}: {exc}") from exc
+    missing = [n for n in _SEGMENT_ARRAYS if n not in arrays and n not in ("reference_joints", "world_to_floor",
+                                                                          "present")]
+    if missing:
+        raise StageError(f"{os.fspath(path)!r} is not a physics segment: it lacks {missing}")
+    timings = dict(zip(arrays.pop("timing_names").tolist(), arrays.pop("timing_values").tolist()))
+    fps = float(arrays.pop("fps"))
+    return PhysicsResult(fps=fps, timings_s=timings, **arrays)

@@ -32,6 +32,7 @@ import pyarrow as pa
 
 from ringcap.body import BodyModelData
 from ringcap.errors import StageError
+from ringcap.ground import floor_frame, world_to_floor_of
 from ringcap.io.tables import PHYSICS_SCHEMA  # the table contract (ringcap.io.tables)
 from ringcap.physics.frame import invert, result_in_frame, sequence_in_frame
 from ringcap.physics.humanoid import HumanoidModel, build_humanoids, person_body
@@ -46,6 +47,16 @@ BEFORE_AFTER = ("kinematic_penetration_mm", "kinematic_floor_penetration_mm", "f
                 "kinematic_feet_in_contact")
 
 
+def simulation_frame(ground: dict, ground_path: str, settings: PhysicsSettings) -> np.ndarray:
+    """(4, 4) world -> floor frame the simulation runs in: the ground stage's (``ground``, read from
+    ``ground_path``), or with ``physics.floor_z_m`` set the horizontal plane z = floor_z_m, origin kept below."""
+    world_to_floor = world_to_floor_of(ground, ground_path)
+    if settings.floor_z_m is not None:
+        origin = -world_to_floor[:3, :3].T @ world_to_floor[:3, 3]
+        world_to_floor = floor_frame(np.array([0.0, 0.0, 1.0]), -settings.floor_z_m, origin)
+    return world_to_floor
+
+
 def build_bout_model(body: BodyModelData, fit: SmplSequence, settings: PhysicsSettings) -> HumanoidModel:
     """The joint model of a bout's persons from their betas (K, S)."""
     persons = [person_body(body, b, settings.humanoid) for b in fit.betas]
@@ -53,18 +64,23 @@ def build_bout_model(body: BodyModelData, fit: SmplSequence, settings: PhysicsSe
 
 
 def track_bout(model: HumanoidModel, fit: SmplSequence, fps: float, settings: PhysicsSettings,
-               bout: str = "", world_to_floor: np.ndarray | None = None) -> PhysicsResult:
+               bout: str = "", world_to_floor: np.ndarray | None = None, *, segment: bool = False
+               ) -> PhysicsResult:
     """Track the kinematic fit (K persons x T frames at ``fps`` Hz, the bout's world) with the physics humanoids
     -> PhysicsResult in the bout's world. The simulation runs in the floor frame ``world_to_floor`` (4, 4) (the
-    ground stage's; identity: the world's z = 0 is the floor), where the MuJoCo floor is the plane z = 0."""
+    ground stage's; identity: the world's z = 0 is the floor), where the MuJoCo floor is the plane z = 0.
+    ``segment``: ``fit`` is one time segment of the bout (:mod:`ringcap.physics.join`), where a person of the bout
+    may be absent throughout."""
     if fit.n_frames < 2:
         raise StageError(f"physics needs at least 2 frames, the fit has {fit.n_frames}", bout=bout)
     if fit.n_persons != len(model.persons):
         raise StageError(f"the fit has {fit.n_persons} persons, the model {len(model.persons)}", bout=bout)
     if not np.all(np.diff(fit.frames) == 1):
         raise StageError("the fit's frames are not consecutive; the physics stage needs a gap-free fit", bout=bout)
-    if not fit.present.any(axis=1).all():
-        raise StageError("a person of the fit is present in no frame", bout=bout)
+    if not (fit.present.any() if segment else fit.present.any(axis=1).all()):
+        # a segment (``segment``) of a bout may miss a person throughout: he waits parked, as where he is absent
+        raise StageError("nobody is present in these frames" if segment else "a person of the fit is present in no "
+                         "frame", bout=bout)
     if fps <= 0:
         raise StageError(f"fps must be positive, got {fps}", bout=bout)
     w2f = np.eye(4) if world_to_floor is None else np.asarray(world_to_floor, dtype=np.float64)
