@@ -16,7 +16,7 @@ from ringcap.logs import job_logging  # noqa: E402
 from ringcap.physics import KIND, PhysicsSettings, build_bout_model, physics_metrics, to_table  # noqa: E402
 from ringcap.physics.io import read_fit, read_ground_truth_smpl24, read_segment_result  # noqa: E402
 from ringcap.physics.join import join_results  # noqa: E402
-from ringcap.physics.stage import simulation_frame  # noqa: E402
+from ringcap.physics.simulation_frame import simulation_frame  # noqa: E402
 from ringcap.segments import SegmentPlan  # noqa: E402
 from ringcap.settings import parse_settings  # noqa: E402
 

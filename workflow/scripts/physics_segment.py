@@ -15,7 +15,7 @@ from ringcap.logs import job_logging  # noqa: E402
 from ringcap.physics import PhysicsSettings, build_bout_model, track_bout  # noqa: E402
 from ringcap.physics.io import read_fit, write_segment_result  # noqa: E402
 from ringcap.physics.join import slice_sequence  # noqa: E402
-from ringcap.physics.stage import simulation_frame  # noqa: E402
+from ringcap.physics.simulation_frame import simulation_frame  # noqa: E402
 from ringcap.segments import SegmentPlan  # noqa: E402
 from ringcap.settings import parse_settings  # noqa: E402
 

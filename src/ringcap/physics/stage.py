@@ -32,7 +32,6 @@ import pyarrow as pa
 
 from ringcap.body import BodyModelData
 from ringcap.errors import StageError
-from ringcap.ground import floor_frame, world_to_floor_of
 from ringcap.io.tables import PHYSICS_SCHEMA  # the table contract (ringcap.io.tables)
 from ringcap.physics.frame import invert, result_in_frame, sequence_in_frame
 from ringcap.physics.humanoid import HumanoidModel, build_humanoids, person_body
@@ -45,16 +44,6 @@ KIND = "physics"
 
 BEFORE_AFTER = ("kinematic_penetration_mm", "kinematic_floor_penetration_mm", "feet_in_contact",
                 "kinematic_feet_in_contact")
-
-
-def simulation_frame(ground: dict, ground_path: str, settings: PhysicsSettings) -> np.ndarray:
-    """(4, 4) world -> floor frame the simulation runs in: the ground stage's (``ground``, read from
-    ``ground_path``), or with ``physics.floor_z_m`` set the horizontal plane z = floor_z_m, origin kept below."""
-    world_to_floor = world_to_floor_of(ground, ground_path)
-    if settings.floor_z_m is not None:
-        origin = -world_to_floor[:3, :3].T @ world_to_floor[:3, 3]
-        world_to_floor = floor_frame(np.array([0.0, 0.0, 1.0]), -settings.floor_z_m, origin)
-    return world_to_floor
 
 
 def build_bout_model(body: BodyModelData, fit: SmplSequence, settings: PhysicsSettings) -> HumanoidModel:
