@@ -490,7 +490,7 @@ def test_a_yolov8_detector_and_an_rtmpose_model_through_the_track_and_pose2d_sta
     mask[0, 4, 0] = 1
     detector = detector_graph(tmp_path / "yolov8.onnx", {"output0": (base, mask)})
     settings = TrackStageSettings(detector=DetectorSettings(model=detector, threads=1))
-    tracks, info = track_camera(video, "cam01", settings, n_boxers=1, frame_offset=5, bout="b1")
+    tracks, info = track_camera(video, "cam01", settings, n_persons=1, frame_offset=5, bout="b1")
     # The tracker confirms a track on its second hit or so: every later frame carries it.
     assert info["n_frames"] == 10 and set(tracks.track_id.tolist()) == {0} and len(tracks) >= 8
     np.testing.assert_array_equal(tracks.frame, np.arange(10 - len(tracks), 10))

@@ -80,6 +80,11 @@ CRAFTED = {
     "extra_persons": (demo_evidence(persons={0: demo_person(), 1: demo_person(), 2: demo_person()}), DEMO_STAGES,
                       "warn", ["3 persons", "2 boxers"]),
     "missing_persons": (demo_evidence(persons={0: demo_person()}), DEMO_STAGES, "warn", ["only 1 of 2"]),
+    "role_margin_m": (demo_evidence(), {**DEMO_STAGES, "triangulate": {"roles": {
+        "0": {"role": "boxer", "others": {"1": {"distance_m": 1.2}, "2": {"distance_m": 1.3}}},
+        "1": {"role": "boxer", "others": {"0": {"distance_m": 1.2}, "2": {"distance_m": 2.4}}},
+        "2": {"role": "referee", "others": {"0": {"distance_m": 1.3}, "1": {"distance_m": 2.4}}}}}},
+        "warn", ["person #2", "1.30 m from boxer #0", "ambiguous"]),
     "reprojection_error_px": (with_person(1, reprojection_px=np.full(T, 31.0)), DEMO_STAGES, "fail",
                               ["person #1", "31.0 px"]),
     "views_per_joint": (with_person(1, views=np.full(T, 2.0), cameras_seen=("cam01", "cam02")), DEMO_STAGES, "warn",

@@ -198,7 +198,7 @@ def test_track_camera_on_synthetic_video_with_an_empty_stretch(small_bout, tmp_p
 
     video = tmp_path / "cam01.mp4"
     _blank_stretch(small_bout / "videos" / "cam01.mp4", video, range(10, 18))
-    gapped, info = track_camera(video, "cam01", settings, n_boxers=2)
+    gapped, info = track_camera(video, "cam01", settings, n_persons=2)
     assert [10, 17] in info["empty_spans"]
     assert not np.isin(gapped.frame, np.arange(10, 18)).any()
     # The same two ids before and after the gap, each on the same person (appearance re-identification).
@@ -233,7 +233,7 @@ def test_a_video_that_stops_decoding_mid_way_fails_its_camera_naming_bout_and_ca
     path.write_bytes(data[: len(data) // 2])
     settings = TrackStageSettings(detector=DetectorSettings(threads=1), max_bad_frames=3)
     with pytest.raises(StageError, match=r"bout 'b1', camera 'camX'.*(do not decode|cannot be opened)"):
-        track_camera(path, "camX", settings, n_frames=24, n_boxers=2, bout="b1")
+        track_camera(path, "camX", settings, n_frames=24, n_persons=2, bout="b1")
     tracks = Tracks("camX", np.arange(24), np.arange(24), np.zeros(24, np.int64),
                     np.tile(np.array([[4, 4, 40, 44]], np.float32), (24, 1)), np.ones(24, np.float32))
     with pytest.raises(StageError, match=r"bout 'b1', camera 'camX'"):

@@ -107,10 +107,10 @@ def camset_keypoints(wildcards):
 
 
 def association_settings(bout):
-    """The config's association section, with the sheet's number of boxers where the config leaves it open."""
+    """The config's association section, with the sheet's persons in the ring where the config leaves it open."""
     settings = dict(config["association"])
     if settings.get("n_persons") is None:
-        settings["n_persons"] = BOUTS[bout].n_boxers
+        settings["n_persons"] = BOUTS[bout].n_in_ring  # boxers and referees
     return settings
 
 

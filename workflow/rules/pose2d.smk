@@ -24,7 +24,7 @@ rule track:
         bout=VIDEO_BOUTS,
     params:
         settings=config.get("tracking", {}),
-        n_boxers=lambda wc: BOUTS[wc.bout].n_boxers,
+        n_in_ring=lambda wc: BOUTS[wc.bout].n_in_ring,  # ids the tracker may give: boxers and referees
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
         code=script_code("../scripts/track.py"),
         model=lambda wc: model_hash(DETECTOR_MODEL),

@@ -40,6 +40,8 @@ rule triangulate:
         settings=config["triangulation"],
         code=script_code("../scripts/triangulate.py"),
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
+        n_boxers=lambda wc: BOUTS[wc.bout].n_boxers,  # the roles: which persons are boxers, which referees
+        referees=lambda wc: BOUTS[wc.bout].referees,
     log:
         "logs/triangulate/{bout}/{camset}.log",
     benchmark:

@@ -58,7 +58,15 @@ properties:
     minimum: 1
     maximum: 8
     default: 2
-    description: Number of boxers (persons to reconstruct) in the bout.
+    description: Number of boxers in the bout.
+  referees:
+    type: integer
+    minimum: 0
+    maximum: 2
+    default: 0
+    description: >
+      Referees in the ring. Tracking and association keep n_boxers + referees persons in the ring (the referee gets
+      his own identity instead of a boxer's), and the triangulation tells the roles apart (ringcap.triangulate.roles).
   ground_truth:
     type: string
     default: ""

@@ -219,7 +219,7 @@ properties:
         type: number
         default: 80.0
       n_persons:
-        description: Persons expected; null keeps every plausible track (the workflow passes the sheet's n_boxers
+        description: Persons expected; null keeps every plausible track (the workflow passes the sheet's n_boxers + referees
           when null).
         type:
         - integer
@@ -490,7 +490,7 @@ properties:
           ringcap.track.TrackerSettings. Frames are the camera's video frames.
         properties:
           max_tracks:
-            description: Track ids that may exist, ids (null = the bout's number of boxers; 0 = unlimited).
+            description: Track ids that may exist, ids (null = the bout's persons in the ring, n_boxers + referees; 0 = unlimited).
             type:
             - integer
             - 'null'
@@ -818,23 +818,33 @@ properties:
             type: [number, 'null']
             default: null
           extra_persons_warn:
-            description: 'Persons triangulated beyond the sheet''s n_boxers, persons; higher is bad. Level at which
-              it warns (null = never).'
+            description: 'Persons triangulated beyond the sheet''s n_boxers + referees, persons; higher is bad. Level
+              at which it warns (null = never).'
             type: [number, 'null']
             default: 0
           extra_persons_fail:
-            description: 'Persons triangulated beyond the sheet''s n_boxers, persons; higher is bad. Level at which
-              it fails (null = never).'
+            description: 'Persons triangulated beyond the sheet''s n_boxers + referees, persons; higher is bad. Level
+              at which it fails (null = never).'
             type: [number, 'null']
             default: null
           missing_persons_warn:
-            description: 'Boxers of the sheet''s n_boxers never triangulated, persons; higher is bad. Level at which
+            description: 'Boxers and referees of the sheet never triangulated, persons; higher is bad. Level at which
               it warns (null = never).'
             type: [number, 'null']
             default: 0
           missing_persons_fail:
-            description: 'Boxers of the sheet''s n_boxers never triangulated, persons; higher is bad. Level at which
+            description: 'Boxers and referees of the sheet never triangulated, persons; higher is bad. Level at which
               it fails (null = never).'
+            type: [number, 'null']
+            default: null
+          role_margin_m_warn:
+            description: 'Where more persons than boxers are triangulated: how much farther (median pelvis distance)
+              the nearest other person stays from a boxer than the boxers from each other, m; lower is bad (the
+              roles, told apart by that distance, are ambiguous). Level at which it warns (null = never).'
+            type: [number, 'null']
+            default: 0.3
+          role_margin_m_fail:
+            description: 'As role_margin_m_warn, m; lower is bad. Level at which it fails (null = never).'
             type: [number, 'null']
             default: null
           reprojection_error_px_warn:

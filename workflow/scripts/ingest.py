@@ -15,7 +15,7 @@ with job_logging(snakemake.log[0], where=f"bout {bout.bout_id!r}"):
     rig = read_calibration(bout.calibration, fmt, image_size=sizes or None).subset(bout.cameras)
     manifest = ingest_bout(bout.bout_id, bout.cameras, bout.videos, rig, bout.fps, bout.frame_offsets,
                            IngestSettings.from_mapping(snakemake.params.settings))
-    manifest.update(source2d=bout.source2d, n_boxers=bout.n_boxers, ground_truth=bout.ground_truth,
+    manifest.update(source2d=bout.source2d, n_boxers=bout.n_boxers, referees=bout.referees, ground_truth=bout.ground_truth,
                     calibration=bout.calibration, camera_sets=list(bout.camera_sets))
     write_calibration(rig, snakemake.output.calibration, "opencv_json")
     write_text(snakemake.output.manifest, json.dumps(manifest, indent=1))

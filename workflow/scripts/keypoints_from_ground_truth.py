@@ -13,7 +13,9 @@ from ringcap.triangulate.noise import NoiseSettings
 
 wc = snakemake.wildcards
 with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera {wc.camera!r}"):
-    table = read_ground_truth(Path(snakemake.params.ground_truth) / "keypoints2d.parquet", KIND_KEYPOINTS2D)
+    # everyone in view, as a detector sees them: boxers, the referee and the people outside the ropes
+    table = read_ground_truth(Path(snakemake.params.ground_truth) / "keypoints2d.parquet", KIND_KEYPOINTS2D,
+                              roles=None)
     kp = noisy_keypoints_from_ground_truth(table, wc.camera, parse_settings(NoiseSettings, snakemake.params.settings,
                                                                             "noise2d"), stable_seed(wc.bout, wc.camera))
     fps = json.loads(open(snakemake.input.manifest, encoding="utf-8").read())["fps"]

@@ -4,7 +4,7 @@ import json
 from pathlib import Path
 
 from ringcap.io.atomic import write_text
-from ringcap.io.ground_truth import KIND_KEYPOINTS2D, read_ground_truth
+from ringcap.io.ground_truth import IN_RING, KIND_KEYPOINTS2D, read_ground_truth
 from ringcap.io.keypoints2d import write_keypoints2d
 from ringcap.io.parquet import config_hash
 from ringcap.logs import job_logging
@@ -25,7 +25,8 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera {wc.camera!r
                                                        "source": "video", "pose_model": settings.model,
                                                        "config_hash": config_hash(snakemake.params.settings)})
     gt = snakemake.params.ground_truth
-    truth = read_ground_truth(Path(gt) / "keypoints2d.parquet", KIND_KEYPOINTS2D) if gt else None
+    # the persons in the ring (boxers and referee) are the ones the tracker gives ids to
+    truth = read_ground_truth(Path(gt) / "keypoints2d.parquet", KIND_KEYPOINTS2D, roles=IN_RING) if gt else None
     metrics = pose_metrics(kp, truth, wc.camera, frame_offset=cam["offset_frames"])
     reference, reference_format = snakemake.params.reference
     if reference and reference_format:

@@ -4,7 +4,7 @@ import json
 from pathlib import Path
 
 from ringcap.io.atomic import write_text
-from ringcap.io.ground_truth import KIND_KEYPOINTS2D, read_ground_truth
+from ringcap.io.ground_truth import IN_RING, KIND_KEYPOINTS2D, read_ground_truth
 from ringcap.io.parquet import config_hash, write_table
 from ringcap.logs import job_logging
 from ringcap.settings import parse_settings
@@ -17,14 +17,15 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera {wc.camera!r
     cam = manifest["cameras"][wc.camera]
     settings = parse_settings(TrackStageSettings, snakemake.params.settings, "tracking")
     tracks, info = track_camera(cam["video"], wc.camera, settings, frame_offset=cam["offset_frames"],
-                                n_frames=cam["frames"], n_boxers=snakemake.params.n_boxers, bout=wc.bout,
+                                n_frames=cam["frames"], n_persons=snakemake.params.n_in_ring, bout=wc.bout,
                                 fps=manifest["fps"])
     write_table(tracks.to_table(), snakemake.output.tracks, kind=KIND, extra={
         "bout": wc.bout, "camera": wc.camera, "fps": manifest["fps"], "frame_offset": cam["offset_frames"],
         "n_frames": info["n_frames"], "bad_frames": info["bad_frames"], "detector": settings.detector.model,
         "config_hash": config_hash(snakemake.params.settings)})
     gt = snakemake.params.ground_truth
-    truth = read_ground_truth(Path(gt) / "keypoints2d.parquet", KIND_KEYPOINTS2D) if gt else None
+    # the persons in the ring (boxers and referee) are the ones the tracker gives ids to
+    truth = read_ground_truth(Path(gt) / "keypoints2d.parquet", KIND_KEYPOINTS2D, roles=IN_RING) if gt else None
     metrics = track_metrics(tracks, truth, manifest["fps"], info["n_frames"])
     metrics.update(bad_frames=len(info["bad_frames"]),
                    longest_empty_s=max((b - a + 1 for a, b in info["empty_spans"]), default=0) / manifest["fps"])

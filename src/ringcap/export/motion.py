@@ -120,6 +120,14 @@ def joint_tracks_from_joints3d(table: pa.Table, where: str = "joints3d table") -
     return tracks
 
 
+def roles_from_joints3d(table: pa.Table) -> dict[str, str]:
+    """A ``joints3d`` table -> {person id (str): role} from its ``role`` column ({} where it has none)."""
+    if "role" not in table.column_names:
+        return {}
+    persons, roles = table.column("person_id").to_pylist(), table.column("role").to_pylist()
+    return {str(int(p)): str(r) for p, r in zip(persons, roles)}
+
+
 def smpl24_joints(body: BodyModelData, motion: SmplMotion) -> np.ndarray:
     """(T, 24, 3) m posed SMPL24 joints of ``motion`` from the body model (in chunks of frames: bounded memory)."""
     parts = []

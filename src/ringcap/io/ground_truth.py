@@ -66,6 +66,7 @@ from ringcap.joints import COCO17, SMPL24
 KIND_SMPL, KIND_JOINTS3D, KIND_KEYPOINTS2D = "gt_smpl", "gt_joints3d", "gt_keypoints2d"
 ROLE_BOXER, ROLE_REFEREE, ROLE_OTHER = "boxer", "referee", "other"
 ROLES = (ROLE_BOXER, ROLE_REFEREE, ROLE_OTHER)
+IN_RING = (ROLE_BOXER, ROLE_REFEREE)  # the persons tracking, association and triangulation keep
 ROLE_FIELD = pa.field("role", pa.dictionary(pa.int32(), pa.string()))  # optional last column of every table
 OCCLUDED_OUTSIDE, OCCLUDED_SCENERY, VISIBLE = -2, 127, -1
 BOX_COLUMNS = ("box_x0_px", "box_y0_px", "box_x1_px", "box_y1_px")

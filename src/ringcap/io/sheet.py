@@ -41,6 +41,12 @@ class Bout:
     camera_sets: tuple[str, ...]
     row: int  # 1-based row in the sheet, for messages
     floor: str | None = None  # the floor in the calibration's world: `z=<m>` or `nx,ny,nz,d` (ringcap.ground)
+    referees: int = 0  # referees in the ring, reconstructed beside the boxers
+
+    @property
+    def n_in_ring(self) -> int:
+        """Persons in the ring that tracking, association and triangulation keep: the boxers and the referees."""
+        return self.n_boxers + self.referees
 
     def camset_cameras(self, camset: str, camera_sets: Mapping[str, list[str]]) -> tuple[str, ...]:
         """The cameras of ``camset`` for this bout (an empty set definition means all cameras)."""
@@ -192,7 +198,7 @@ def _make_bout(record: dict[str, Any], row: int, label: str, camera_sets: Mappin
         calibration_format=record["calibration_format"], fps=float(record["fps"]),
         frame_offsets=_offsets(record["frame_offsets"], cameras, f"{label}, column 'frame_offsets'"),
         n_boxers=int(record["n_boxers"]), ground_truth=record["ground_truth"] or None, camera_sets=sets, row=row,
-        floor=record.get("floor") or None,
+        floor=record.get("floor") or None, referees=int(record.get("referees") or 0),
     )
 
 

@@ -150,6 +150,7 @@ JOINTS3D_SCHEMA = pa.schema([
     _coco("reproj_error_px", pa.float32()), _coco("n_views", pa.int8()), _coco("views_mask", pa.int32()),
     _coco("source", pa.int8()),
 ])
+JOINTS3D_ROLE = pa.field("role", pa.string())  # present where the triangulation assigned roles
 
 
 def smpl_fit_schema(n_betas: int) -> pa.Schema:
@@ -228,7 +229,7 @@ TABLES: dict[str, TableSpec] = {spec.kind: spec for spec in (
          "reprojection_error_px": ColumnDoc("px", "reprojection error of the rough triangulation; NaN with 1 view")},
         STAGE_METADATA, {}, reader="ringcap.associate.result:read_association"),
     TableSpec(
-        "joints3d", "triangulated 3D joints", "one bout x camera set", JOINTS3D_SCHEMA,
+        "joints3d", "triangulated 3D joints", "one bout x camera set", JOINTS3D_SCHEMA.append(JOINTS3D_ROLE),
         {"frame": _FRAME, "person_id": _PERSON_ID,
          "x_m": ColumnDoc("m", "world x of each COCO17 joint; NaN = missing"),
          "y_m": ColumnDoc("m", "world y of each COCO17 joint; NaN = missing"),
@@ -236,9 +237,11 @@ TABLES: dict[str, TableSpec] = {spec.kind: spec for spec in (
          "reproj_error_px": ColumnDoc("px", "mean reprojection error over the views used (or seen)"),
          "n_views": ColumnDoc("views", "views used by the triangulation (0 for spline / EKF)"),
          "views_mask": ColumnDoc("bits", "bit c set = camera c of metadata cameras used"),
-         "source": ColumnDoc("code", "0 missing, 1 triangulated, 2 spline-filled, 3 EKF")},
+         "source": ColumnDoc("code", "0 missing, 1 triangulated, 2 spline-filled, 3 EKF"),
+         "role": ColumnDoc("", "'boxer', 'referee' or 'other', from how the person moves (ringcap.triangulate."
+                               "roles); optional: absent = all boxers")},
         STAGE_METADATA + ("joint_names", "source_codes"), {"joint_names": list(COCO17)},
-        reader="ringcap.triangulate.table:read_joints3d"),
+        reader="ringcap.triangulate.table:read_joints3d", optional=("role",)),
     TableSpec(
         "smpl_fit", "SMPL fit", "one bout x camera set", SMPL_FIT_SCHEMA,
         {"frame": _FRAME, "person_id": _PERSON_ID,

@@ -23,7 +23,7 @@ class Levels:
 class CheckSettings:
     """Warn and fail levels of every QA check, flat so that the config reads ``keypoint_confidence_warn: 0.4``.
 
-    Below the level is bad: keypoint_confidence, associated_share, track_segment_s, views_per_joint.
+    Below the level is bad: keypoint_confidence, associated_share, track_segment_s, views_per_joint, role_margin_m.
     Above it is bad: every other check. The schema (``qa.checks``) gives each one's meaning and unit.
     """
 
@@ -36,12 +36,15 @@ class CheckSettings:
     # median length of a camera's track segments, s
     track_segment_s_warn: float | None = 1.0
     track_segment_s_fail: float | None = None
-    # persons triangulated beyond the sheet's n_boxers
+    # persons triangulated beyond the sheet's n_boxers + referees
     extra_persons_warn: float | None = 0
     extra_persons_fail: float | None = None
-    # boxers of the sheet never triangulated
+    # boxers and referees of the sheet never triangulated
     missing_persons_warn: float | None = 0
     missing_persons_fail: float | None = None
+    # how much farther the nearest non-boxer stays from a boxer than the boxers from each other, m
+    role_margin_m_warn: float | None = 0.3
+    role_margin_m_fail: float | None = None
     # per person, median over triangulated joints
     reprojection_error_px_warn: float | None = 10.0
     reprojection_error_px_fail: float | None = 25.0
@@ -88,7 +91,7 @@ class CheckSettings:
 
 
 CHECKS: tuple[str, ...] = (
-    "keypoint_confidence", "associated_share", "track_segment_s", "extra_persons", "missing_persons",
+    "keypoint_confidence", "associated_share", "track_segment_s", "extra_persons", "missing_persons", "role_margin_m",
     "reprojection_error_px", "views_per_joint", "filled_share", "bone_length_cv", "fit_residual_mm",
     "fit_reprojection_px", "reference_correction_mm", "lost_share", "falls", "residual_force_pct", "feet_height_m",
 )

@@ -177,12 +177,13 @@ def _person_checks(c: _Collector, evidence: BoutEvidence, stages: Mapping[str, A
                         lambda v, lv: f"the humanoid fell (lost tracking) {int(v)} time(s) (> {lv:g}): check "
                                       f"the frames where it did")
     if evidence.n_boxers and evidence.persons:
-        n = len(evidence.persons)
-        c.judge("extra_persons", "associate", "bout", float(n - evidence.n_boxers) if n > evidence.n_boxers
-                else None, False, lambda v, lv: f"{n} persons triangulated for {evidence.n_boxers} boxers: "
-                                                f"identities fragment or non-boxers are reconstructed")
-        c.judge("missing_persons", "associate", "bout", float(evidence.n_boxers - n) if n < evidence.n_boxers
-                else None, False, lambda v, lv: f"only {n} of {evidence.n_boxers} boxers triangulated")
+        n, expected = len(evidence.persons), evidence.n_boxers + evidence.n_referees
+        who = f"{evidence.n_boxers} boxers" + (f" and {evidence.n_referees} referee(s)" if evidence.n_referees else "")
+        c.judge("extra_persons", "associate", "bout", float(n - expected) if n > expected
+                else None, False, lambda v, lv: f"{n} persons triangulated for {who}: "
+                                                f"identities fragment or people outside the ring are reconstructed")
+        c.judge("missing_persons", "associate", "bout", float(expected - n) if n < expected
+                else None, False, lambda v, lv: f"only {n} of {who} triangulated")
 
 
 def _median_share(values: np.ndarray) -> float | None:
@@ -207,6 +208,25 @@ def _stage_metric_checks(c: _Collector, stages: Mapping[str, Any]) -> None:
                               f"held up by a force no boxer has")
 
 
+def _role_checks(c: _Collector, stages: Mapping[str, Any]) -> None:
+    """The roles (``stages.triangulate.roles``, :mod:`ringcap.triangulate.roles`) are told apart by how close the
+    boxers stay to each other: where another person stays nearly as close to a boxer, they are ambiguous."""
+    roles = stages.get("triangulate", {}).get("roles") or {}
+    boxers = [pid for pid, r in roles.items() if r.get("role") == "boxer"]
+    others = [pid for pid, r in roles.items() if r.get("role") != "boxer"]
+    if len(boxers) < 2 or not others:
+        return
+    distance = lambda a, b: roles[a]["others"].get(b, {}).get("distance_m")  # noqa: E731
+    pair = [d for a in boxers for b in boxers if a < b and (d := distance(a, b)) is not None]
+    near = [(d, a, b) for a in boxers for b in others if (d := distance(a, b)) is not None]
+    if not pair or not near:
+        return
+    gap, boxer, other = min(near)
+    c.judge("role_margin_m", "triangulate", f"person #{other}", gap - max(pair), True,
+            lambda v, lv: f"stays {gap:.2f} m from boxer #{boxer}, the boxers {max(pair):.2f} m from each other "
+                          f"(margin {v:.2f} < {lv:g} m): which persons are the boxers is ambiguous")
+
+
 def run_checks(evidence: BoutEvidence, stages: Mapping[str, Any], settings: CheckSettings = CheckSettings()
                ) -> list[Finding]:
     """Every finding of one bout x camera set, fails first, then by stage order and subject."""
@@ -214,6 +234,7 @@ def run_checks(evidence: BoutEvidence, stages: Mapping[str, Any], settings: Chec
     _camera_checks(c, evidence, stages)
     _person_checks(c, evidence, stages)
     _stage_metric_checks(c, stages)
+    _role_checks(c, stages)
     order = {s: i for i, s in enumerate(("ingest", "track", "pose2d", "keypoints2d", "associate", "triangulate",
                                          "fit", "physics"))}
     return sorted(c.findings, key=lambda f: (-SEVERITY_ORDER[f.severity], order.get(f.stage, 99), f.subject))

@@ -197,7 +197,7 @@ def gather_evidence(data: BoutData, floor: FloorPlane = floor_plane_at(0.0),
         if truth is not None:
             persons = _with_truth_error(persons, frames, joints.person_id, joints.points, truth)
     return BoutEvidence(frames=frames, fps=data.fps, n_boxers=int(n_boxers) if n_boxers else None,
-                        cameras=cameras, persons=persons)
+                        n_referees=int(data.manifest.get("referees") or 0), cameras=cameras, persons=persons)
 
 
 def _with_truth_error(persons: dict[int, PersonSeries], frames: np.ndarray, person_ids: np.ndarray,

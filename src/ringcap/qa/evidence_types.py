@@ -58,6 +58,7 @@ class BoutEvidence:
     n_boxers: int | None
     cameras: Mapping[str, CameraEvidence] = field(default_factory=dict)
     persons: Mapping[int, PersonSeries] = field(default_factory=dict)
+    n_referees: int = 0  # the sheet's referees, expected beside the boxers
 
     @property
     def minutes(self) -> float:

@@ -92,7 +92,7 @@ def overlay_section(data: BoutData, settings: QASettings) -> Section | None:
         cam, f, image, settings.overlay_width_px), settings.jpeg_quality)
     persons = (data.joints.person_id.tolist() if data.joints is not None
                else sorted(set(data.association.person_id.tolist())) if data.association is not None else [])
-    legend = "".join(f"<span><i class='swatch' style='background:{person_hex(p)}'></i>person #{p}</span>"
+    legend = "".join(f"<span><i class='swatch' style='background:{person_hex(p)}'></i>{person_label(data, p)}</span>"
                      for p in persons)
     legend += (f"<span><i class='swatch' style='background:{UNASSIGNED_HEX}'></i>not associated (?)</span>"
                f"<span><i class='swatch' style='border:2px solid {REPROJECTED_HEX};background:#888'></i>"
@@ -171,7 +171,7 @@ def triangulation_section(data: BoutData, settings: QASettings) -> Section | Non
         if conf is not None:
             plots.append(heatmap_svg(conf[:, p].T, COCO17, joints.frame, f"person #{pid}: mean 2D confidence",
                                      unit="conf.", vmin=0.0, vmax=1.0, max_columns=settings.heatmap_max_columns))
-        blocks.append(f"<details open><summary>person #{pid}</summary>{''.join(plots)}</details>")
+        blocks.append(f"<details open><summary>{_esc(person_label(data, pid))}</summary>{''.join(plots)}</details>")
     with np.errstate(all="ignore"):
         tri = joints.source == Source.TRIANGULATED
         err = np.where(tri, joints.reproj_error_px, np.nan)
@@ -189,12 +189,44 @@ def triangulation_section(data: BoutData, settings: QASettings) -> Section | Non
                    + "".join(blocks))
 
 
+def person_label(data: BoutData, person_id: int) -> str:
+    """``person #k``, with its role (``person #k, referee``) where the triangulation told more roles than boxers."""
+    joints = data.joints
+    if joints is None or joints.role is None or set(joints.role) <= {"boxer"}:
+        return f"person #{person_id}"
+    where = np.flatnonzero(joints.person_id == person_id)
+    return f"person #{person_id}, {joints.role[int(where[0])]}" if len(where) else f"person #{person_id}"
+
+
+def roles_section(data: BoutData, settings: QASettings) -> Section | None:
+    """Who is who: each person's role and how far (median pelvis distance, m) and how squarely (mutual facing,
+    -1..1) he stays from each other person; the boxers are the pair that stays closest, facing each other."""
+    roles = data.metrics.get("stages", {}).get("triangulate", {}).get("roles") or {}
+    if len(roles) <= int(data.manifest.get("n_boxers") or 0) and all(r["role"] == "boxer" for r in roles.values()):
+        return None
+    ids = sorted(roles, key=int)
+    header = ["person", "role", "frames", *[f"#{q}: distance m / facing" for q in ids]]
+
+    def pair(p: str, q: str) -> str:
+        other = roles[p]["others"].get(q)
+        if not other or other.get("distance_m") is None:
+            return "" if p == q else "apart"
+        return f"{other['distance_m']:.2f} / {other['facing']:+.2f}"
+
+    rows = [[f"#{p}", roles[p]["role"], roles[p]["frames"], *[pair(p, q) for q in ids]] for p in ids]
+    note = ("<p class='muted'>Roles from how the persons move: the boxers are the pair that stays closest and faces "
+            "each other; the referee the next person in the ring. Check <code>role_margin_m</code> warns where "
+            "another person stays nearly as close to a boxer.</p>")
+    return Section("Roles", note + data_table(header, rows, sortable=False))
+
+
 def flags_section(data: BoutData, settings: QASettings) -> Section | None:
     """Frame ranges to review, with their reasons; a click on a row shows its first frame in the 3D view."""
     if data.joints is None or len(data.joints.frame) == 0:
         return None
-    expected = data.manifest.get("n_boxers") or data.metrics.get("stages", {}).get("ingest", {}).get("n_boxers")
-    flagged = flag_frames(data.joints, settings, int(expected) if expected else None)
+    boxers = data.manifest.get("n_boxers") or data.metrics.get("stages", {}).get("ingest", {}).get("n_boxers")
+    expected = int(boxers) + int(data.manifest.get("referees") or 0) if boxers else None
+    flagged = flag_frames(data.joints, settings, expected)
     if not flagged:
         return Section("Flagged frames", "<p class='ok'>Nothing flagged.</p>")
     rows = [["all" if r.person_id is None else f"#{r.person_id}", r.first, r.last, r.n_frames, r.reason]
@@ -300,8 +332,8 @@ def ground_truth_section(data: BoutData, settings: QASettings) -> Section | None
 
 
 SECTION_BUILDERS: tuple[SectionBuilder, ...] = (
-    ingest_section, stage_metrics_section, flags_section, overlay_section, tracking_section, viewer_section,
-    triangulation_section, association_section, fit_section, ground_truth_section, physics_section,
+    ingest_section, stage_metrics_section, roles_section, flags_section, overlay_section, tracking_section,
+    viewer_section, triangulation_section, association_section, fit_section, ground_truth_section, physics_section,
     physics_timeseries_section,
 )
 

@@ -42,12 +42,12 @@ class TrackStageSettings:
 
 
 def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStageSettings, *, frame_offset: int = 0,
-                 n_frames: int | None = None, n_boxers: int = 0, bout: str | None = None, fps: float = 30.0
+                 n_frames: int | None = None, n_persons: int = 0, bout: str | None = None, fps: float = 30.0
                  ) -> tuple[Tracks, dict[str, Any]]:
     """Detect and track every frame of one video -> (tracks, info with ``n_frames``, ``bad_frames``,
     ``empty_spans`` (frame ranges without any detection, video frames))."""
     detector = Detector(settings.detector)
-    tracker = Tracker(settings.tracker, max_tracks=n_boxers)
+    tracker = Tracker(settings.tracker, max_tracks=n_persons)
     rows: dict[str, list] = {"frame": [], "track_id": [], "box": [], "score": [], "hist": []}
     bad: list[int] = []
     empty_spans: list[list[int]] = []

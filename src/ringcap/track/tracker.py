@@ -18,8 +18,8 @@ the tracker keeps XMem's idea -- an appearance memory that outlives occlusions -
   opponent keeps his box and id (its velocity damped so that the prediction does not run away);
 * re-identification: an unmatched detection is first compared with lost tracks by long-term appearance only
   (position-free, so a boxer re-entering after an occlusion or from across the ring gets his id back); a new id is
-  born only after ``min_hits`` consecutive detections and, when ``max_tracks`` is set (the bout's number of
-  boxers), only while fewer ids exist -- otherwise the best-matching lost id is revived.
+  born only after ``min_hits`` consecutive detections and, when ``max_tracks`` is set (the bout's persons in the ring,
+  boxers and referees), only while fewer ids exist -- otherwise the best-matching lost id is revived.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ DUPLICATE_IOU = 0.7  # boxes overlapping this much show the same person
 class TrackerSettings:
     """Tracker parameters; frames are video frames of the camera."""
 
-    max_tracks: int | None = None  # ids that may exist (None: the bout's number of boxers; 0: unlimited)
+    max_tracks: int | None = None  # ids that may exist (None: the bout's persons in the ring; 0: unlimited)
     iou_weight: float = 1.0
     appearance_weight: float = 2.0
     min_iou: float = 0.05  # motion gate: a detection must overlap the predicted box this much ...

@@ -16,6 +16,7 @@ reproj_error_px  fixed_size_list<float32>[17]   mean reprojection error over the
 n_views          fixed_size_list<int8>[17]      views used by the triangulation (0 for spline / EKF)
 views_mask       fixed_size_list<int32>[17]     bit c set = camera c (metadata ``cameras`` order) used
 source           fixed_size_list<int8>[17]      0 missing, 1 triangulated, 2 spline-filled, 3 EKF
+role             string                         'boxer', 'referee' or 'other' (:mod:`.roles`); optional
 ===============  =============================  ===============================================================
 """
 
@@ -83,7 +84,8 @@ class Joints3D:
     """3D COCO17 joints of one bout and camera set, on a dense frame grid.
 
     frame (T,) int64; person_id (P,) int64; points (T, P, 17, 3) m; reproj_error_px (T, P, 17);
-    views_used (T, P, 17, C) bool (rig order, ``cameras``); source (T, P, 17) int8 (:class:`Source`).
+    views_used (T, P, 17, C) bool (rig order, ``cameras``); source (T, P, 17) int8 (:class:`Source`);
+    role (P,) each person's role (:mod:`ringcap.triangulate.roles`), None where not assigned (all boxers).
     """
 
     frame: np.ndarray
@@ -93,6 +95,7 @@ class Joints3D:
     reproj_error_px: np.ndarray
     views_used: np.ndarray
     source: np.ndarray
+    role: tuple[str, ...] | None = None
 
     @property
     def n_views(self) -> np.ndarray:
@@ -119,6 +122,7 @@ class Joints3D:
             "n_views": fixed(self.n_views[ti, pi].astype(np.int8), pa.int8()),
             "views_mask": fixed(bits[ti, pi].astype(np.int32), pa.int32()),
             "source": fixed(self.source[ti, pi].astype(np.int8), pa.int8()),
+            **({} if self.role is None else {"role": pa.array([self.role[p] for p in pi], pa.string())}),
         })
 
     def table_metadata(self) -> dict[str, object]:

@@ -44,7 +44,11 @@ def joints3d_from_table(table: pa.Table, metadata: Mapping[str, Any]) -> Joints3
     bits = np.zeros(shape, dtype=np.int64)
     bits[ti, pi] = fixed_list_to_numpy(table["views_mask"], (N_JOINTS,))
     views = ((bits[..., None] >> np.arange(len(cameras))) & 1).astype(bool)
-    return Joints3D(frames, persons, cameras, points, reproj, views, source)
+    role = None
+    if "role" in table.column_names:
+        by_person = dict(zip(person_rows.tolist(), table["role"].to_pylist()))
+        role = tuple(str(by_person[int(p)]) for p in persons)
+    return Joints3D(frames, persons, cameras, points, reproj, views, source, role)
 
 
 def read_joints3d(path: str | os.PathLike[str], bout: str | None = None) -> Joints3D:

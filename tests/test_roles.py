@@ -1,0 +1,197 @@
+"""Roles in the ring (#20): the boxers, the referee and the people outside the ropes, told apart by how they move
+(ringcap.triangulate.roles), carried in the joints3d table, scored per role against the truth and judged in QA."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from ringcap.body import forward_numpy, load_body_model
+from ringcap.qa.check_settings import CheckSettings
+from ringcap.qa.checks import run_checks
+from ringcap.qa.evidence_types import BoutEvidence, PersonSeries
+from ringcap.synth.bodies import make_boxers, make_people
+from ringcap.synth.crowd import outside_motion
+from ringcap.synth.motion import generate_motion
+from ringcap.synth.referee import referee_motion
+from ringcap.synth.scene import HALL_FLOOR_Z_M, RING_HALF_M
+from ringcap.triangulate.metrics import GroundTruthJoints, triangulation_metrics
+from ringcap.triangulate.roles import assign_roles, with_roles
+from ringcap.triangulate.stage import Joints3D, Source
+from ringcap.triangulate.table import joints3d_from_table
+
+FPS = 30.0
+
+
+@pytest.fixture(scope="module")
+def ring():
+    """COCO17 joints (T, 6, 17, 3) m of an 8 s bout with a clinch (seed 3): boxers 0-1, referee 2, outside 3-5."""
+    body = load_body_model()
+    shapes, _ = make_boxers(body, 2, np.random.default_rng(3))
+    motion = generate_motion(shapes, 8.0, FPS, 3)
+    rng = np.random.default_rng([3, 20])
+    (ref_shape, *crowd_shapes), _ = make_people(body, ("referee", "other", "other", "other"), rng)
+    referee = referee_motion(ref_shape, motion.boxers, motion.clinch, FPS, rng, RING_HALF_M)
+    crowd = outside_motion(tuple(crowd_shapes), motion.n_frames, FPS, rng, RING_HALF_M, HALL_FLOOR_Z_M)
+    people = (*motion.boxers, referee, *crowd)
+    coco = [forward_numpy(body, p.shape.betas, p.global_orient, p.body_pose, p.transl)[2] for p in people]
+    return np.stack(coco, axis=1)
+
+
+def _joints(points: np.ndarray, role: tuple[str, ...] | None = None) -> Joints3D:
+    t, p = points.shape[:2]
+    return Joints3D(np.arange(t), np.arange(p) * 10, ("cam01", "cam02"), points, np.ones((t, p, 17)),
+                    np.ones((t, p, 17, 2), bool), np.full((t, p, 17), Source.TRIANGULATED, np.int8), role)
+
+
+def test_the_boxers_are_the_pair_that_fights_whatever_the_order_and_the_world_frame(ring):
+    in_ring = ring[:, :3]  # the association keeps boxers + referees
+    for order in ((0, 1, 2), (2, 0, 1), (1, 2, 0)):
+        got = assign_roles(in_ring[:, list(order)], n_boxers=2, n_referees=1)
+        truth = {0: "boxer", 1: "boxer", 2: "referee"}
+        assert got.roles == tuple(truth[o] for o in order)
+    # a calibration world tilted 10 deg, turned 40 deg and with z along the floor: the same roles
+    turn = Rotation.from_euler("xzx", [10.0, 40.0, 90.0], degrees=True).as_matrix()
+    moved = in_ring @ turn.T + np.array([3.0, -1.3, 7.0])
+    assert assign_roles(moved, 2, 1).roles == ("boxer", "boxer", "referee")
+    # the boxers stay closer to each other than either to the referee, and face each other more squarely
+    a = assign_roles(in_ring, 2, 1)
+    assert a.pair_distance_m[0, 1] < min(a.pair_distance_m[0, 2], a.pair_distance_m[1, 2])
+    assert a.pair_facing[0, 1] > max(a.pair_facing[0, 2], a.pair_facing[1, 2])
+
+
+def test_people_beyond_the_sheets_count_are_other_and_few_persons_are_all_boxers(ring):
+    got = assign_roles(ring, n_boxers=2, n_referees=1)
+    assert got.roles[:3] == ("boxer", "boxer", "referee") and got.roles[3:] == ("other",) * 3
+    assert assign_roles(ring[:, :3], 2, 0).roles == ("boxer", "boxer", "other")
+    assert assign_roles(ring[:, :2], 2, 1).roles == ("boxer", "boxer")
+    # one boxer with a referee: the boxer is the person seen longest
+    partial = ring[:, [2, 0]].copy()
+    partial[: len(partial) // 2, 0] = np.nan
+    assert assign_roles(partial, 1, 1).roles == ("referee", "boxer")
+    with pytest.raises(ValueError, match="points must be"):
+        assign_roles(ring[:, :, :5], 2, 1)
+
+
+def test_facing_tells_the_boxers_apart_when_distance_cannot():
+    """Three persons on a line 1 m apart, A and B face each other, C stands behind B looking away: the pairs A-B
+    and B-C are equally far apart, and only facing names A-B the boxers."""
+    t = 20
+    base = np.zeros((17, 3))
+    base[[11, 12], 2] = 1.0   # hips
+    base[[5, 6], 2] = 1.5     # shoulders
+    def person(x: float, facing_plus_x: bool) -> np.ndarray:
+        p = base.copy()
+        # facing +x: the left shoulder/hip at +y (left of the chest), the right at -y
+        side = 0.2 if facing_plus_x else -0.2
+        p[[5, 11], 1], p[[6, 12], 1] = side, -side
+        p[:, 0] += x
+        return np.repeat(p[None], t, axis=0)
+    points = np.stack([person(0.0, True), person(1.0, False), person(2.0, True)], axis=1)
+    got = assign_roles(points, 2, 1)
+    assert got.pair_distance_m[0, 1] == pytest.approx(got.pair_distance_m[1, 2])
+    assert got.pair_facing[0, 1] == pytest.approx(1.0) and got.pair_facing[1, 2] == pytest.approx(-1.0)
+    assert got.roles == ("boxer", "boxer", "referee")
+
+
+def test_roles_travel_in_the_joints3d_table(ring):
+    joints, _ = with_roles(_joints(ring[:12, :3]), 2, 1)
+    table = joints.to_table()
+    assert set(zip(table.column("person_id").to_pylist(), table.column("role").to_pylist())) == {
+        (0, "boxer"), (10, "boxer"), (20, "referee")}
+    back = joints3d_from_table(table, joints.table_metadata())
+    assert back.role == ("boxer", "boxer", "referee")
+    plain = _joints(ring[:12, :3]).to_table()
+    assert "role" not in plain.column_names and joints3d_from_table(plain, {}).role is None
+
+
+def test_metrics_score_each_role_and_count_people_outside_the_ropes(ring):
+    roles = np.array(["boxer", "boxer", "referee", "other", "other", "other"], dtype=object)
+    truth = GroundTruthJoints(np.arange(len(ring)), np.arange(6), ring, roles)
+    noisy = ring + np.random.default_rng(0).normal(0.0, 0.01, ring.shape)
+    # the referee and the boxers reconstructed, the boxers' ids in another order
+    good, _ = with_roles(_joints(noisy[:, [1, 2, 0]]), 2, 1)
+    m = triangulation_metrics(good, truth)
+    assert m["extra_persons"] == 1  # the referee, beside the boxers the main figures score
+    assert m["id_accuracy"] == 1.0 and m["mpjpe_mm"] < 25.0
+    assert m["per_role"]["referee"]["id_accuracy"] == 1.0 and m["per_role"]["referee"]["mpjpe_mm"] < 25.0
+    assert m["per_role"]["role_accuracy"] == 1.0 and m["per_role"]["outside_persons"] == 0
+    # a person outside the ropes reconstructed in the referee's place
+    bad, _ = with_roles(_joints(noisy[:, [0, 1, 4]]), 2, 1)
+    m = triangulation_metrics(bad, truth)
+    assert m["per_role"]["outside_persons"] == 1 and m["per_role"]["role_accuracy"] == pytest.approx(2 / 3)
+    assert m["per_role"]["referee"]["id_accuracy"] == 0.0
+
+
+def _roles_json(boxer_gap_m: float, referee_gap_m: float) -> dict:
+    def other(d: float) -> dict:
+        return {"distance_m": d, "facing": 0.0}
+    return {"0": {"role": "boxer", "frames": 90, "others": {"1": other(boxer_gap_m), "2": other(referee_gap_m)}},
+            "1": {"role": "boxer", "frames": 90, "others": {"0": other(boxer_gap_m), "2": other(2.5)}},
+            "2": {"role": "referee", "frames": 90, "others": {"0": other(referee_gap_m), "1": other(2.5)}}}
+
+
+def test_qa_warns_when_the_roles_are_ambiguous_and_counts_the_referee_as_expected():
+    evidence = BoutEvidence(np.arange(10), 30.0, 2, n_referees=1)
+    clear = run_checks(evidence, {"triangulate": {"roles": _roles_json(1.1, 2.0)}}, CheckSettings())
+    assert not [f for f in clear if f.check == "role_margin_m"]
+    close = run_checks(evidence, {"triangulate": {"roles": _roles_json(1.1, 1.2)}}, CheckSettings())
+    (finding,) = [f for f in close if f.check == "role_margin_m"]
+    assert finding.severity == "warn" and finding.subject == "person #2" and "boxer #0" in finding.message
+    assert finding.value == pytest.approx(0.1)
+    # three persons for two boxers and a referee is the count expected; without the referee, one too many
+    three = {k: PersonSeries() for k in (0, 1, 2)}
+    counted = [f.check for f in run_checks(BoutEvidence(np.arange(10), 30.0, 2, persons=three, n_referees=1), {})]
+    assert "extra_persons" not in counted and "missing_persons" not in counted
+    (extra,) = [f for f in run_checks(BoutEvidence(np.arange(10), 30.0, 2, persons=three), {})
+                if f.check == "extra_persons"]
+    assert extra.value == 1 and "3 persons triangulated for 2 boxers" in extra.message
+    (missing,) = [f for f in run_checks(BoutEvidence(np.arange(10), 30.0, 3, persons=three, n_referees=1), {})
+                  if f.check == "missing_persons"]
+    assert "only 3 of 3 boxers and 1 referee(s)" in missing.message
+
+
+@pytest.fixture(scope="module")
+def refereed_bout(tmp_path_factory):
+    """A rendered 1.5 s bout (seed 3, 4 cameras, 160x120) with a referee and two people outside the ropes."""
+    from ringcap.synth.bout import SynthSettings, synthesize_bout
+
+    settings = SynthSettings("refereed", seed=3, seconds=1.5, n_cameras=4, width=160, height=120, referee=True,
+                             n_outside=2)
+    return synthesize_bout(settings, tmp_path_factory.mktemp("refereed") / "bout").root
+
+
+def _reconstruct(root, n_in_ring: int, referees: int) -> dict:
+    """Ground-truth 2D of everyone in view (as a detector sees them) -> association of ``n_in_ring`` persons ->
+    triangulation -> roles -> metrics against the truth of every role."""
+    from ringcap.associate.settings import AssociationSettings
+    from ringcap.associate.stage import associate
+    from ringcap.io.calibration import read_calibration
+    from ringcap.io.ground_truth import KIND_KEYPOINTS2D, read_ground_truth
+    from ringcap.io.keypoints2d import Keypoints2D
+    from ringcap.source2d import noisy_keypoints_from_ground_truth
+    from ringcap.triangulate.metrics import read_ground_truth_joints
+    from ringcap.triangulate.noise import NoiseSettings
+    from ringcap.triangulate.stage import TriangulationSettings, triangulate_bout
+
+    rig = read_calibration(root / "calibration.toml")
+    table = read_ground_truth(root / "ground_truth" / "keypoints2d.parquet", KIND_KEYPOINTS2D, roles=None)
+    keypoints = Keypoints2D.concat(noisy_keypoints_from_ground_truth(table, c, NoiseSettings(), i)
+                                   for i, c in enumerate(rig.names)).sorted()
+    association = associate(keypoints, rig, AssociationSettings(n_persons=n_in_ring))
+    joints = triangulate_bout(keypoints, association, rig, TriangulationSettings(), fps_hz=FPS, bout="refereed")
+    joints, _ = with_roles(joints, 2, referees)
+    return triangulation_metrics(joints, read_ground_truth_joints(root / "ground_truth", roles=None))
+
+
+def test_a_referee_in_the_sheet_keeps_the_boxers_identities(refereed_bout):
+    with_referee = _reconstruct(refereed_bout, 3, 1)
+    assert with_referee["persons"] == 3
+    assert with_referee["id_accuracy"] >= 0.99 and with_referee["mpjpe_mm"] < 120.0
+    roles = with_referee["per_role"]
+    assert roles["referee"]["id_accuracy"] >= 0.99 and roles["referee"]["coverage"] >= 0.95
+    assert roles["role_accuracy"] == 1.0 and roles["outside_persons"] == 0
+    # the control: a sheet that counts the boxers only hands the referee a boxer's identity
+    boxers_only = _reconstruct(refereed_bout, 2, 0)
+    assert boxers_only["id_accuracy"] <= 0.9 and boxers_only["per_role"]["role_accuracy"] < 1.0
