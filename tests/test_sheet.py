@@ -37,12 +37,20 @@ def test_valid_sheet_parses_with_defaults(tmp_path):
     assert b2.videos == {"cam01": "a.mp4", "cam02": "b.mp4", "cam03": "c.mp4"}
     assert b1.camset_cameras("all", CAMSETS) == b1.cameras
     assert b1.camset_cameras("pair", CAMSETS) == ("cam01", "cam02")
+    assert b1.referees == 0 and b1.n_in_ring == 2  # no referee unless the sheet says so
+
+
+def test_referees_column_adds_persons_in_the_ring(tmp_path):
+    bout = load(tmp_path, [row(referees="1")])["b1"]
+    assert (bout.n_boxers, bout.referees, bout.n_in_ring) == (2, 1, 3)
 
 
 @pytest.mark.parametrize("over, needle", [
     ({"fps": "fast"}, "row 1 (bout 'b1'), column 'fps'"),
     ({"fps": "-5"}, "column 'fps'"),
     ({"n_boxers": "0"}, "column 'n_boxers'"),
+    ({"referees": "3"}, "column 'referees'"),
+    ({"referees": "one"}, "column 'referees'"),
     ({"source2d": "magic"}, "column 'source2d'"),
     ({"bout_id": "bad id!"}, "column 'bout_id'"),
     ({"cameras": "cam01"}, "column 'cameras': need at least two"),
