@@ -30,9 +30,11 @@ def ring():
     body = load_body_model()
     shapes, _ = make_boxers(body, 2, np.random.default_rng(3))
     motion = generate_motion(shapes, 8.0, FPS, 3)
-    rng = np.random.default_rng([3, 20])
-    (ref_shape, *crowd_shapes), _ = make_people(body, ("referee", "other", "other", "other"), rng)
+    rng = np.random.default_rng([3, 20])  # the referee of test_synth_referee's seed 3
+    (ref_shape,), _ = make_people(body, ("referee",), rng)
     referee = referee_motion(ref_shape, motion.boxers, motion.clinch, FPS, rng, RING_HALF_M)
+    rng = np.random.default_rng([3, 21])
+    crowd_shapes, _ = make_people(body, ("other",) * 3, rng)
     crowd = outside_motion(tuple(crowd_shapes), motion.n_frames, FPS, rng, RING_HALF_M, HALL_FLOOR_Z_M)
     people = (*motion.boxers, referee, *crowd)
     coco = [forward_numpy(body, p.shape.betas, p.global_orient, p.body_pose, p.transl)[2] for p in people]
@@ -195,3 +197,32 @@ def test_a_referee_in_the_sheet_keeps_the_boxers_identities(refereed_bout):
     # the control: a sheet that counts the boxers only hands the referee a boxer's identity
     boxers_only = _reconstruct(refereed_bout, 2, 0)
     assert boxers_only["id_accuracy"] <= 0.9 and boxers_only["per_role"]["role_accuracy"] < 1.0
+
+
+def test_the_referee_between_the_boxers_at_the_break_and_an_id_handed_over_there(ring):
+    from ringcap.qa.data import BoutData
+    from ringcap.qa.sections import roles_section
+    from ringcap.qa.settings import QASettings
+    from ringcap.triangulate.roles import between_events
+
+    in_ring = ring[:, :3]
+    roles = ("boxer", "boxer", "referee")
+    (event,) = between_events(in_ring, roles)
+    assert event.person == 2 and event.boxers == (0, 1)
+    assert 175 <= event.first <= event.last <= 200  # seed 3's clinch breaks at frames 177-200
+    assert not event.swap_likely
+    # the boxers' ids exchanged from the middle of the break on: each ends where the other was
+    swapped = in_ring.copy()
+    middle = (event.first + event.last) // 2
+    swapped[middle:, [0, 1]] = swapped[middle:, [1, 0]]
+    assert [e.swap_likely for e in between_events(swapped, roles)] == [True]
+    # the QA page's Roles section lists the roles and the break
+    joints, assignment = with_roles(_joints(in_ring), 2, 1)
+    metrics = {"stages": {"triangulate": {"roles": assignment.to_json(joints.person_id)}}}
+    section = roles_section(BoutData("b", "all", {"n_boxers": 2, "referees": 1}, joints=joints, metrics=metrics),
+                            QASettings())
+    assert section is not None and "referee" in section.body_html and "Between the boxers" in section.body_html
+    assert ">kept<" in section.body_html
+    alone = {"stages": {"triangulate": {"roles": with_roles(_joints(in_ring[:, :2]), 2, 0)[1].to_json(
+        np.array([0, 10]))}}}
+    assert roles_section(BoutData("b", "all", {"n_boxers": 2}, metrics=alone), QASettings()) is None

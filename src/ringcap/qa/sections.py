@@ -22,6 +22,7 @@ from ringcap.qa.pages import Section, _esc, data_table, manifest_section, metric
 from ringcap.qa.palette import REPROJECTED_HEX, UNASSIGNED_HEX, person_hex
 from ringcap.qa.plots import Category, heatmap_svg, timeseries_svg
 from ringcap.qa.settings import QASettings
+from ringcap.triangulate.roles import between_events
 from ringcap.qa.viewer import viewer_html
 from ringcap.triangulate.stage import Source
 
@@ -217,7 +218,28 @@ def roles_section(data: BoutData, settings: QASettings) -> Section | None:
     note = ("<p class='muted'>Roles from how the persons move: the boxers are the pair that stays closest and faces "
             "each other; the referee the next person in the ring. Check <code>role_margin_m</code> warns where "
             "another person stays nearly as close to a boxer.</p>")
-    return Section("Roles", note + data_table(header, rows, sortable=False))
+    return Section("Roles", note + data_table(header, rows, sortable=False) + _between_html(data))
+
+
+def _between_html(data: BoutData) -> str:
+    """The stretches where a non-boxer stands between the boxers (a clinch break), with the ids on either side
+    before and after and how far each boxer moved across it: an id handed over in the break shows as a jump."""
+    joints = data.joints
+    if joints is None or joints.role is None:
+        return ""
+    events = between_events(joints.points, joints.role)
+    if not events:
+        return "<p>No one stood between the boxers.</p>"
+    ids = joints.person_id.tolist()
+    rows = [[f"#{ids[e.person]} ({joints.role[e.person]})", int(joints.frame[e.first]), int(joints.frame[e.last]),
+             f"#{ids[e.boxers[0]]} / #{ids[e.boxers[1]]}", f"{e.moved_m[0]:.2f} / {e.moved_m[1]:.2f}",
+             f"{e.crossed_m[0]:.2f} / {e.crossed_m[1]:.2f}",
+             "swapped?" if e.swap_likely else "kept"] for e in events]
+    return ("<h3>Between the boxers</h3><p class='muted'>Each boxer from 5 frames before to 5 after: how far he "
+            "moved, and how far he ends from where the other boxer was. An id handed over in the break puts each "
+            "where the other was.</p>" + data_table(
+                ["person", "first frame", "last frame", "boxers", "moved, m", "from the other's place, m", "ids"],
+                rows, sortable=False))
 
 
 def flags_section(data: BoutData, settings: QASettings) -> Section | None:

@@ -128,3 +128,61 @@ def with_roles(joints: Joints3D, n_boxers: int, n_referees: int) -> tuple[Joints
     """The triangulation with each person's role (:func:`assign_roles` on its joints) -> (joints, assignment)."""
     assignment = assign_roles(joints.points, n_boxers, n_referees)
     return replace(joints, role=assignment.roles), assignment
+
+
+@dataclass(frozen=True)
+class BetweenEvent:
+    """Frames (first, last; indices into the joints' frame grid) where ``person``, not a boxer, stands between the
+    two ``boxers`` (a referee breaking a clinch). From :data:`BETWEEN_CONTEXT_FRAMES` frames before to as many
+    after: ``moved_m`` how far each boxer's pelvis moved (m), ``crossed_m`` how far each is from where the *other*
+    was (m). Ids kept: each boxer ends nearer his own place than the other's; ``swap_likely`` otherwise."""
+
+    person: int
+    first: int
+    last: int
+    boxers: tuple[int, int]
+    moved_m: tuple[float, float]
+    crossed_m: tuple[float, float]
+
+    @property
+    def swap_likely(self) -> bool:
+        return sum(self.crossed_m) < sum(self.moved_m)
+
+
+BETWEEN_LATERAL_M = 0.5  # a person this close to the line between the boxers' pelvises, and between them, is there
+BETWEEN_CONTEXT_FRAMES = 5  # frames before and after an event that show where the boxers were
+
+
+def between_events(points: np.ndarray, roles: tuple[str, ...], min_frames: int = 3) -> list[BetweenEvent]:
+    """points (T, P, 17, 3) m, roles (P,) -> the stretches of at least ``min_frames`` frames where a non-boxer's
+    pelvis lies between the two boxers' (along their line, within :data:`BETWEEN_LATERAL_M` of it), with how far
+    each boxer's pelvis moved from just before to just after, and how far it ends from where the other boxer was
+    (an id handed over in the break puts each boxer where the other was)."""
+    boxers = [p for p, r in enumerate(roles) if r == BOXER]
+    if len(boxers) != 2:
+        return []
+    a, b = boxers
+    pelvis = 0.5 * (np.asarray(points)[:, :, _L_HIP] + np.asarray(points)[:, :, _R_HIP])
+    axis = pelvis[:, b] - pelvis[:, a]
+    length2 = np.sum(axis * axis, axis=-1)
+    events: list[BetweenEvent] = []
+    for p, role in enumerate(roles):
+        if role == BOXER:
+            continue
+        rel = pelvis[:, p] - pelvis[:, a]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            along = np.sum(rel * axis, axis=-1) / length2
+            lateral = np.linalg.norm(rel - along[:, None] * axis, axis=-1)
+            inside = (along > 0.0) & (along < 1.0) & (lateral < BETWEEN_LATERAL_M)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], inside.astype(np.int8), [0]])))
+        for start, stop in zip(edges[::2], edges[1::2]):
+            if stop - start < min_frames:
+                continue
+            before = max(start - BETWEEN_CONTEXT_FRAMES, 0)
+            after = min(stop - 1 + BETWEEN_CONTEXT_FRAMES, len(pelvis) - 1)
+            def gap(k: int, j: int) -> float:
+                return float(np.linalg.norm(pelvis[after, k] - pelvis[before, j]))
+
+            events.append(BetweenEvent(p, int(start), int(stop - 1), (a, b), (gap(a, a), gap(b, b)),
+                                       (gap(a, b), gap(b, a))))
+    return events
