@@ -18,7 +18,7 @@ from ringcap.physics.floor import (TOES, bend_leg, floor_consistent_qpos, floor_
 from ringcap.ground import floor_frame
 from ringcap.physics.frame import invert, move_points, sequence_in_frame
 from ringcap.physics.metrics import jitter_mm_s3
-from ringcap.physics.ilqr import CostExpansion, SolverState, Trajectory, ilqr_iteration, solve
+from ringcap.physics.ilqr import CostExpansion, SolverState, Trajectory, backward_pass, ilqr_iteration, solve
 from ringcap.physics.mpc import build_reference
 from ringcap.physics.problem import PersonProblem, replace_outlier_knots
 from ringcap.physics.reference import person_qpos
@@ -596,3 +596,113 @@ def test_people_who_come_and_go(body, bout):
     assert [metrics["per_person"][p]["present_frames"] for p in ("0", "1", "7")] == [8, 5, 4]
     for figures in metrics["per_person"].values():
         assert figures["mpjpe_ref_mm"] < 60.0 and figures["falls"] == 0
+
+
+def _textbook_backward_pass(A, B, c, mu):
+    """The Riccati recursion term by term (Tassa et al. 2012, regularised Quu), for comparison."""
+    horizon, nx, nu = B.shape
+    vx, vxx = c.lx[horizon], c.lxx[horizon]
+    k, K = np.zeros((horizon, nu)), np.zeros((horizon, nu, nx))
+    for t in range(horizon - 1, -1, -1):
+        qx, qu = c.lx[t] + A[t].T @ vx, c.lu[t] + B[t].T @ vx
+        qxx, quu = c.lxx[t] + A[t].T @ vxx @ A[t], c.luu[t] + B[t].T @ vxx @ B[t]
+        qux = c.lux[t] + B[t].T @ vxx @ A[t]
+        inv = np.linalg.inv(quu + mu * np.eye(nu))
+        k[t], K[t] = -inv @ qu, -inv @ qux
+        vx = qx + K[t].T @ quu @ k[t] + K[t].T @ qu + qux.T @ k[t]
+        vxx = qxx + K[t].T @ quu @ K[t] + K[t].T @ qux + qux.T @ K[t]
+    return k, K
+
+
+@pytest.mark.parametrize("mu", [1e-6, 1e-2, 3.0])
+def test_backward_pass_matches_the_textbook_recursion_in_double_and_single_precision(mu):
+    rng = np.random.default_rng(4)
+    H, nx, nu = 12, 8, 3
+    A, B = np.eye(nx) + 0.1 * rng.normal(size=(H, nx, nx)), 0.3 * rng.normal(size=(H, nx, nu))
+    L = rng.normal(size=(H + 1, nx, nx))
+    expansion = CostExpansion(rng.normal(size=(H + 1, nx)), rng.normal(size=(H, nu)),
+                              L @ L.transpose(0, 2, 1) + np.eye(nx), np.tile(2.0 * np.eye(nu), (H, 1, 1)),
+                              0.1 * rng.normal(size=(H, nu, nx)))
+    k_ref, K_ref = _textbook_backward_pass(A, B, expansion, mu)
+    gains, d1, _ = backward_pass(A, B, expansion, mu)
+    np.testing.assert_allclose(gains.k, k_ref, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(gains.K, K_ref, rtol=1e-9, atol=1e-12)
+    single, d1_single, _ = backward_pass(A, B, expansion, mu, np.float32)
+    assert single.K.dtype == np.float64  # handed back in double precision
+    scale = np.abs(K_ref).max()
+    assert np.abs(single.K - K_ref).max() < 1e-4 * scale and np.abs(single.k - k_ref).max() < 1e-4 * np.abs(k_ref).max()
+    assert abs(d1_single - d1) < 1e-4 * abs(d1)
+
+
+def test_knots_off_the_window_ends_hold_the_nearest_grid_knot(body, bout):
+    tracking = TrackingSettings(derivative_skip=4, derivative_window_ends=False)
+    settings = PhysicsSettings(tracking=tracking)
+    full = build_bout_model(body, bout, settings)
+    ref = build_reference(full, bout, 5, 30)
+    block = build_humanoids(full.persons, settings.humanoid, mocap=[False, True])
+    problem = PersonProblem(block, 0, ref, tracking)
+    ends = PersonProblem(block, 0, ref, replace(tracking, derivative_window_ends=True))
+    H = 12
+    for p in (problem, ends):
+        p.set_window(6, {1: (ref.body_pos[1, 6:], ref.body_quat[1, 6:])})
+    assert problem.derivative_knots(H) == [2, 6, 10] and ends.derivative_knots(H) == [0, 2, 6, 10, 11]
+    ref_u = ref.ctrl[0, :][:, problem._ctrl_order]
+    traj = problem.rollout(problem.state_from(ref.qpos[0, 6], ref.qvel[0, 6]), lambda t, x: ref_u[6 + t], H)
+    A, B = problem.derivatives(traj)
+    A_ends, _ = ends.derivatives(traj)
+    assert problem.fd_computed == 3 and ends.fd_computed == 5
+    for t in (0, 1):  # before the first grid knot: its Jacobians
+        np.testing.assert_array_equal(A[t], A[2])
+        np.testing.assert_array_equal(B[t], B[2])
+    np.testing.assert_array_equal(A[11], A[10])
+    np.testing.assert_allclose(A[4], 0.5 * (A[2] + A[6]))
+    for t in (2, 6, 10):  # the grid knots are the full finite differences there, with or without the ends
+        np.testing.assert_array_equal(A[t], A_ends[t])
+    d = mujoco.MjData(problem.m)  # ... and mjd_transitionFD at that state
+    d.qpos[:], d.qvel[:], d.ctrl[:] = traj.X[6, : problem.nq], traj.X[6, problem.nq:], traj.U[6]
+    problem._set_mocap(d, 6)
+    A6, B6 = np.zeros((problem.nx, problem.nx)), np.zeros((problem.nx, problem.nu))
+    mujoco.mjd_transitionFD(problem.m, d, 1e-6, False, A6, B6, None, None)
+    np.testing.assert_allclose(A[6], A6, atol=1e-9)
+    np.testing.assert_allclose(B[6], B6, atol=1e-9)
+    single = PersonProblem(block, 0, ref, replace(tracking, backward_float32=True))  # handed over in float32
+    single.set_window(6, {1: (ref.body_pos[1, 6:], ref.body_quat[1, 6:])})
+    A32, B32 = single.derivatives(traj)
+    assert A32.dtype == B32.dtype == np.float32
+    np.testing.assert_array_equal(A32[[2, 6, 10]], A[[2, 6, 10]].astype(np.float32))  # the knots: rounded once
+    np.testing.assert_allclose(A32, A, rtol=1e-5, atol=1e-6 * np.abs(A).max())  # between: interpolated in float32
+    np.testing.assert_array_equal(B32[2], B[2].astype(np.float32))
+    # a window too short for any grid step takes its ends after all
+    problem.set_window(9, {1: (ref.body_pos[1, 9:], ref.body_quat[1, 9:])})
+    assert problem.derivative_knots(3) == [0, 2]
+
+
+def test_cost_contacts_are_the_pairs_with_another_person_or_the_floor(body, bout):
+    settings = PhysicsSettings()
+    fit = replace(bout, transl=bout.transl.copy())
+    fit.transl[1, :, :2] = fit.transl[0, :, :2] + 0.45 * (fit.transl[1, :, :2] - fit.transl[0, :, :2]) / np.linalg.norm(
+        fit.transl[1, :, :2] - fit.transl[0, :, :2], axis=1, keepdims=True)
+    full = build_bout_model(body, fit, settings)
+    ref = build_reference(full, fit, 5, 10)
+    block = build_humanoids(full.persons, settings.humanoid, mocap=[False, True])
+    problem = PersonProblem(block, 0, ref, settings.tracking)
+    problem.set_window(3, {1: (ref.body_pos[1, 3:5], ref.body_quat[1, 3:5])})
+    d = problem.d
+    x = problem.state_from(ref.qpos[0, 3], ref.qvel[0, 3])
+    d.qpos[:], d.qvel[:] = x[: problem.nq], x[problem.nq:]
+    d.qpos[problem.idx.qpos[2]] -= 0.015  # into the floor
+    problem._set_mocap(d, 0)
+    mujoco.mj_fwdPosition(problem.m, d)
+    got = problem._contacts(d)
+    mine, others = set(problem.idx.geom.tolist()), set(block.index[1].geom.tolist())
+    expected = []
+    for c in range(d.ncon):  # by the definitions, one contact at a time
+        g0, g1, dist = int(d.contact.geom[c, 0]), int(d.contact.geom[c, 1]), float(d.contact.dist[c])
+        own = g0 if g0 in mine else g1 if g1 in mine else None
+        other = g1 if own == g0 else g0
+        if own is not None and other in others and dist < settings.tracking.collision_margin_m:
+            expected.append((own, dist, settings.tracking.collision_margin_m))
+        elif own is not None and other == problem.floor and dist < 0.0:
+            expected.append((own, dist, 0.0))
+    assert {m for _, _, m in expected} == {0.0, settings.tracking.collision_margin_m}  # both kinds present
+    assert [(g, dist, margin) for g, _, _, dist, margin, _ in got] == expected

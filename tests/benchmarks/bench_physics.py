@@ -6,9 +6,13 @@ The "kinematic fit" is either (``perturb``, the default) the synthetic ground tr
 ``ringcap.physics.perturb`` (jitter, person 1 pushed 8 cm into person 0, everyone sunk 2 cm into the floor), or
 (``fit``) the real ``ringcap.fit.fit_bout`` on noisy synthetic 3D and 2D keypoints (bench_fit's inputs, 4 cameras;
 adds the fit's own time, about 7 s per bout-second). The time split is summed over the person threads.
-``--baseline`` tracks the same input a second time with :data:`BASELINE` (the tracker's settings before derivative
-reuse: Jacobians every ``derivative_skip`` knots from each window's start, none reused) and prints the frames/s
-ratio and the metrics side by side: on a shared machine only such same-run ratios compare.
+``--baseline`` tracks the same input a second time with :data:`BASELINE` (the tracker's settings before #19's speed
+work: Jacobians every 8 knots from each window's start, none reused, a double-precision backward pass, iterations
+every second frame) and prints the frames/s ratio and the metrics side by side: on a shared machine only such
+same-run ratios compare. Code-level changes (the backward pass's algebra and inverse) stay in; against earlier
+*code*, run this script of a ``git archive`` tree with ``PYTHONPATH=TREE/src`` in the same time window, several
+seeds each, and compare the CPU seconds (the figure the other processes on a shared machine disturb least).
+Tracking error against the truth swings by ~2 mm from rounding alone: compare medians over seeds.
 """
 
 import os
@@ -42,7 +46,7 @@ def kinematic_fit(body, truth: SmplSequence, seconds: float, seed: int) -> SmplS
     return SmplSequence.from_table(fit.to_table())
 
 
-BASELINE = {"derivative_reuse": False}  # tracking settings reproducing the tracker before derivative reuse
+BASELINE = {"derivative_reuse": False, "derivative_skip": 8, "backward_float32": False, "replan_every": 2}
 COMPARED = ("mpjpe_mm", "kinematic_mpjpe_mm", "mpjpe_ref_mm", "penetration_max_mm", "floor_penetration_max_mm",
             "falls", "lost_frames", "residual_force_pct_median", "residual_force_pct_max", "foot_skate_mm",
             "accel_error_mm_s2", "kinematic_accel_error_mm_s2", "jitter_mm_s3", "kinematic_jitter_mm_s3")

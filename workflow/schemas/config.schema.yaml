@@ -1322,6 +1322,14 @@ properties:
             type: number
             minimum: 0
             default: 0.05
+          derivative_window_ends:
+            description: With derivative_reuse, also take transition derivatives at each window's first and last knot (off the derivative_skip grid, so never reused); false holds the nearest grid knot's derivatives there, boolean.
+            type: boolean
+            default: true
+          backward_float32:
+            description: Run the iLQR backward pass (Riccati recursion) in single precision, about 1.8x its double-precision rate; the gains are handed back in double precision, boolean.
+            type: boolean
+            default: false
           iterations:
             description: iLQR iterations per mocap frame (warm-started from the previous frame's plan).
             type: integer

@@ -14,14 +14,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import replace
 
-import mujoco
 import numpy as np
 
 from ringcap.errors import StageError
 from ringcap.physics.frame import result_in_frame, sequence_in_frame
 from ringcap.physics.humanoid import HumanoidModel
+from ringcap.physics.kinematics import forward_bodies
 from ringcap.physics.metrics import per_frame_plausibility
-from ringcap.physics.mpc import PhysicsResult, body_segments
+from ringcap.physics.mpc import PhysicsResult
 from ringcap.physics.reference import SmplSequence
 from ringcap.segments import Segment, SegmentPlan, crossfade_weights, shared_frames
 
@@ -64,23 +64,6 @@ def blend_qpos(old: np.ndarray, new: np.ndarray, w: np.ndarray) -> np.ndarray:
     out = (1.0 - w[..., None]) * old + w[..., None] * new
     out[..., 3:7] = slerp_quaternions(old[..., 3:7], new[..., 3:7], w)
     return out
-
-
-def forward_bodies(model: HumanoidModel, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(K, T, 70) qpos -> SMPL-24 joints (K, T, 24, 3) m and capsule ends (K, T, 24, 2, 3) m by MuJoCo's forward
-    kinematics (in the frame of the qpos)."""
-    m, d = model.model, mujoco.MjData(model.model)
-    K, T = qpos.shape[:2]
-    ends = [p.segments()[0] for p in model.persons]
-    joints, caps = np.zeros((K, T, 24, 3)), np.zeros((K, T, 24, 2, 3))
-    for t in range(T):
-        for k, ix in enumerate(model.index):
-            d.qpos[ix.qpos] = qpos[k, t]
-        mujoco.mj_kinematics(m, d)
-        for k, ix in enumerate(model.index):
-            joints[k, t] = d.site_xpos[ix.site]
-            caps[k, t] = body_segments(d, ix.body, ends[k])
-    return joints, caps
 
 
 def join_results(pieces: Sequence[PhysicsResult], plan: SegmentPlan, model: HumanoidModel, fit: SmplSequence,

@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 from ringcap.physics.humanoid import FLOOR_NAME, HumanoidModel, build_humanoids
+from ringcap.physics.kinematics import body_segments, forward_poses
 from ringcap.physics.ilqr import Gains, SolverState, Trajectory, ilqr_iteration
 from ringcap.physics.problem import PersonProblem, Reference
 from ringcap.physics.floor import floor_consistent_qpos, lowest_point_z
@@ -103,9 +104,7 @@ def build_reference(model: HumanoidModel, seq: SmplSequence, substeps: int, pad_
                     smoothing_frames: float = 0.0, bend_legs: bool = True) -> Reference:
     """Reference of every person at simulation steps (from :func:`floor_consistent_qpos`, low-passed over
     ``smoothing_frames``), padded by holding the last frame for ``pad_steps``."""
-    m = model.model
-    d = mujoco.MjData(m)
-    dt = m.opt.timestep
+    dt = model.model.opt.timestep
     qpos, qvel = [], []
     frames_qpos = floor_consistent_qpos(model, seq, floor_z_m, flat_toes, level_feet, smoothing_frames, bend_legs)
     for q in frames_qpos:
@@ -117,29 +116,12 @@ def build_reference(model: HumanoidModel, seq: SmplSequence, substeps: int, pad_
         qvel.append(v)
     qpos_a, qvel_a = np.stack(qpos), np.stack(qvel)
     n_persons, n_steps = qpos_a.shape[:2]
-    joints = np.zeros((n_persons, n_steps, 24, 3))
-    root_mat = np.zeros((n_persons, n_steps, 3, 3))
-    body_pos = np.zeros((n_persons, n_steps, 24, 3))
-    body_quat = np.zeros((n_persons, n_steps, 24, 4))
-    for s in range(n_steps):
-        for k, ix in enumerate(model.index):
-            d.qpos[ix.qpos] = qpos_a[k, s]
-        mujoco.mj_kinematics(m, d)
-        for k, ix in enumerate(model.index):
-            joints[k, s] = d.site_xpos[ix.site]
-            root_mat[k, s] = d.xmat[ix.body[0]].reshape(3, 3)
-            body_pos[k, s] = d.xpos[ix.body]
-            body_quat[k, s] = d.xquat[ix.body]
+    poses = forward_poses(model, qpos_a, capsules=False)
+    joints, root_mat = poses.joints, poses.root_mat
     prel = (joints[:, :, 1:] - joints[:, :, :1]) @ root_mat  # R^T (x - x_root), row form
     targets = qpos_a[..., 7:] + velocity_feedforward(model)[:, None] * qvel_a[..., 6:]
     ctrl = np.concatenate([targets, np.zeros((n_persons, n_steps, 6))], axis=-1)
-    return Reference(qpos_a, qvel_a, ctrl, joints, prel, root_mat, body_pos, body_quat)
-
-
-def body_segments(d: mujoco.MjData, bodies: np.ndarray, ends_local: np.ndarray) -> np.ndarray:
-    """(24, 2, 3) m segment ends in the body frames (``PersonBody.segments``) -> (24, 2, 3) m world."""
-    rot = d.xmat[bodies].reshape(-1, 3, 3)
-    return d.xpos[bodies][:, None] + np.einsum("bij,bej->bei", rot, ends_local)
+    return Reference(qpos_a, qvel_a, ctrl, joints, prel, root_mat, poses.body_pos, poses.body_quat)
 
 
 class Tracker:
@@ -170,7 +152,8 @@ class Tracker:
             self.problems.append(PersonProblem(block, k, self.ref, settings.tracking))
         self.d = mujoco.MjData(model.model)
         self.segments = [p.segments() for p in model.persons]
-        self.solver = [SolverState(regularization=settings.tracking.regularization) for _ in range(self.K)]
+        self.solver = [SolverState(regularization=settings.tracking.regularization,
+                                   float32=settings.tracking.backward_float32) for _ in range(self.K)]
         self.plans: list[Trajectory | None] = [None] * self.K
         self.gains: list[Gains | None] = [None] * self.K
         self.plan_start = [0] * self.K

@@ -17,9 +17,10 @@ Transition Jacobians come from ``mujoco.mjd_transitionFD`` every ``derivative_sk
 between; a knot whose finite difference straddles a contact switch, with entries orders of magnitude above the
 others', is replaced by its nearest sound neighbour: :func:`replace_outlier_knots`); the cost's Gauss-Newton
 expansion is analytic (site and contact-point Jacobians). With ``derivative_reuse`` the knots lie on the simulation
-steps that are multiples of ``derivative_skip`` (plus each window's first and last), so that the next iterations and
-re-plans meet them again: a knot's Jacobians are kept (:class:`Linearization`) and reused while its positions moved
-at most ``derivative_reuse_tolerance`` and the same contacts make force there.
+steps that are multiples of ``derivative_skip`` (plus, with ``derivative_window_ends``, each window's first and last;
+without, the nearest knot's Jacobians hold there), so that the next iterations and re-plans meet them again: a
+knot's Jacobians are kept (:class:`Linearization`) and reused while its positions moved at most
+``derivative_reuse_tolerance`` and the same contacts make force there.
 Optimising one person at a time against the others' plans makes each derivative about 4x cheaper than on the joint
 model (cost grows with nv^2).
 """
@@ -39,6 +40,7 @@ FD_EPS = 1e-6
 # A knot's largest |A| entry this many times the median knot's is a finite difference across a contact switch
 # (measured on demo02: 1.6e6 against a median of 5e2; the backward pass then failed at any regularisation).
 DERIVATIVE_OUTLIER_RATIO = 100.0
+_CROSS_PAIR, _FLOOR_PAIR = 1, 2  # kinds of geom pair in PersonProblem._pair_kind (0: not in the cost)
 
 
 def replace_outlier_knots(A: np.ndarray, B: np.ndarray, ratio: float = DERIVATIVE_OUTLIER_RATIO) -> int:
@@ -153,6 +155,14 @@ class PersonProblem:
         self._other = (owner >= 0) & (owner != k)
         self.own_geom_body = {int(g): int(self.m.geom_bodyid[g]) for g in self.idx.geom}
         self.floor = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_NAME)
+        # what a contact between geoms (a, b) is to the cost, either order: mine with another's (penalised closer
+        # than the margin), mine with the floor (penalised below it), or nothing
+        mine, other = self._mine, self._other
+        kind = np.zeros((self.m.ngeom, self.m.ngeom), dtype=np.int8)
+        kind[np.ix_(mine, other)] = kind[np.ix_(other, mine)] = _CROSS_PAIR
+        kind[self.floor, mine] = kind[mine, self.floor] = _FLOOR_PAIR
+        self._pair_kind = kind
+        self._kind_threshold = np.array([-np.inf, settings.collision_margin_m, 0.0])  # by kind: dist below it counts
         w = np.zeros(self.nu)
         w[self.idx.ctrl[:-6]] = settings.w_control
         w[self.idx.ctrl[-6:]] = settings.w_residual
@@ -243,20 +253,19 @@ class PersonProblem:
             return []
         con = d.contact
         geom, dist = con.geom, con.dist
-        g0, g1 = geom[:, 0], geom[:, 1]
-        mine0, mine1 = self._mine[g0], self._mine[g1]
-        cross = (mine0 & self._other[g1]) | (self._other[g0] & mine1)
-        floor = ((g0 == self.floor) & mine1) | ((g1 == self.floor) & mine0)
-        hits = np.flatnonzero((cross & (dist < self.s.collision_margin_m)) | (floor & (dist < 0.0)))
+        kind = self._pair_kind[geom[:, 0], geom[:, 1]]
+        hits = np.flatnonzero(dist < self._kind_threshold[kind])
         if len(hits) == 0:
             return []
         frame, pos = con.frame, con.pos
         out: list[Contact] = []
         for c in hits:
-            mine_first = mine0[c]
+            g0, g1 = int(geom[c, 0]), int(geom[c, 1])
+            mine_first = self._mine[g0]
             normal = frame[c, :3] * (-1.0 if mine_first else 1.0)  # from the other geom towards me
-            margin, weight = (0.0, self.s.w_floor) if floor[c] else (self.s.collision_margin_m, self.s.w_collision)
-            out.append((int(g0[c] if mine_first else g1[c]), pos[c].copy(), normal, float(dist[c]), margin, weight))
+            margin, weight = ((0.0, self.s.w_floor) if kind[c] == _FLOOR_PAIR else
+                              (self.s.collision_margin_m, self.s.w_collision))
+            out.append((g0 if mine_first else g1, pos[c].copy(), normal, float(dist[c]), margin, weight))
         return out
 
     def _pose_costs(self, sites: np.ndarray, root_mat: np.ndarray, qvel: np.ndarray) -> np.ndarray:
@@ -294,7 +303,7 @@ class PersonProblem:
         for t in range(horizon + 1):
             self._set_mocap(d, t)
             if t < horizon:
-                u = np.clip(policy(t, X[t]), lo[t], hi[t])
+                u = np.minimum(np.maximum(policy(t, X[t]), lo[t]), hi[t])  # np.clip, without its overhead
                 U[t] = u
                 d.ctrl[:] = u
                 mujoco.mj_step(m, d)  # forward at X[t] (positions, contacts stay those of X[t]), then integrate
@@ -372,11 +381,16 @@ class PersonProblem:
 
     def derivative_knots(self, horizon: int) -> list[int]:
         """Knots (window indices, sorted) where :meth:`derivatives` takes transition Jacobians: every
-        ``derivative_skip`` from the window start, or with ``derivative_reuse`` on the simulation steps that are
-        multiples of it (so that the next windows meet the same steps again), plus the first and last knot."""
+        ``derivative_skip`` from the window start plus the last knot, or with ``derivative_reuse`` on the simulation
+        steps that are multiples of it (so that the next windows meet the same steps again), plus the first and last
+        knot when ``derivative_window_ends`` (or when no grid step falls in the window)."""
         skip = self.s.derivative_skip
-        first = -(-self.start // skip) * skip - self.start if self.s.derivative_reuse else 0
-        return sorted(set(range(first, horizon, skip)) | {0, horizon - 1})
+        if not self.s.derivative_reuse:
+            return sorted(set(range(0, horizon, skip)) | {horizon - 1})
+        grid = set(range(-(-self.start // skip) * skip - self.start, horizon, skip))
+        if self.s.derivative_window_ends or not grid:
+            grid |= {0, horizon - 1}
+        return sorted(grid)
 
     def _reusable(self, lin: Linearization, x: np.ndarray) -> bool:
         """Whether Jacobians taken at ``lin`` serve a knot at raw state ``x`` (``d_fd`` posed there): positions within
@@ -389,31 +403,39 @@ class PersonProblem:
         return active_contacts(self.d_fd) == lin.contacts
 
     def derivatives(self, traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+        """Transition Jacobians A (H, nx, nx), B (H, nx, nu) along ``traj`` (float32 with ``backward_float32``: the
+        backward pass's precision, so it need not convert them; the knots themselves are taken in float64)."""
         m, d = self.m, self.d_fd
         horizon = traj.U.shape[0]
-        A = np.zeros((horizon, self.nx, self.nx))
-        B = np.zeros((horizon, self.nx, self.nu))
         knots = self.derivative_knots(horizon)
+        knot_a = np.zeros((len(knots), self.nx, self.nx))
+        knot_b = np.zeros((len(knots), self.nx, self.nu))
         reuse = self.s.derivative_reuse
-        for t in knots:
+        for i, t in enumerate(knots):
             step = self.start + t
             d.qpos[:], d.qvel[:] = traj.X[t, : self.nq], traj.X[t, self.nq:]
             d.ctrl[:] = traj.U[t]
             self._set_mocap(d, t)
             lin = self.linearizations.get(step) if reuse else None
             if lin is not None and self._reusable(lin, traj.X[t]):
-                A[t], B[t] = lin.A, lin.B
+                knot_a[i], knot_b[i] = lin.A, lin.B
                 self.fd_reused += 1
                 continue
             if reuse:
                 mujoco.mj_fwdPosition(m, d)
                 contacts = active_contacts(d)
-            mujoco.mjd_transitionFD(m, d, FD_EPS, False, A[t], B[t], None, None)
+            mujoco.mjd_transitionFD(m, d, FD_EPS, False, knot_a[i], knot_b[i], None, None)
             self.fd_computed += 1
             if reuse:
-                self.linearizations[step] = Linearization(traj.X[t].copy(), contacts, A[t].copy(), B[t].copy())
-        knot_a, knot_b = A[knots], B[knots]
-        if replace_outlier_knots(knot_a, knot_b):
-            A[knots], B[knots] = knot_a, knot_b
+                self.linearizations[step] = Linearization(traj.X[t].copy(), contacts, knot_a[i].copy(),
+                                                          knot_b[i].copy())
+        replace_outlier_knots(knot_a, knot_b)
+        dtype = np.float32 if self.s.backward_float32 else np.float64
+        A = np.empty((horizon, self.nx, self.nx), dtype=dtype)
+        B = np.empty((horizon, self.nx, self.nu), dtype=dtype)
+        A[knots], B[knots] = knot_a, knot_b
         interpolate_knots(A, B, knots)
+        # without the window's ends among the knots, the nearest knot's Jacobians hold before the first / after the last
+        A[: knots[0]], B[: knots[0]] = A[knots[0]], B[knots[0]]
+        A[knots[-1] + 1:], B[knots[-1] + 1:] = A[knots[-1]], B[knots[-1]]
         return A, B

@@ -60,6 +60,10 @@ class TrackingSettings:
     # re-plans while the state there moved at most derivative_reuse_tolerance (m or rad) with the same contacts
     derivative_reuse: bool = True
     derivative_reuse_tolerance: float = 0.05
+    # with derivative_reuse, also take Jacobians at each window's first and last knot (never reused: the window's
+    # start is rarely on the grid); False holds the nearest grid knot's Jacobians there instead
+    derivative_window_ends: bool = True
+    backward_float32: bool = False  # the Riccati backward pass in float32 (gains handed back in float64)
     iterations: int = 1  # iLQR iterations per mocap frame (warm-started)
     first_iterations: int = 3  # iterations at the first frame (cold start)
     replan_every: int = 2  # iLQR iterations every this many mocap frames; between, the shifted plan with feedback
