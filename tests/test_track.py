@@ -189,7 +189,7 @@ def test_track_camera_on_synthetic_video_with_an_empty_stretch(small_bout, tmp_p
     settings = TrackStageSettings(detector=DetectorSettings(threads=1))
     gt = read_ground_truth(small_bout / "ground_truth" / "keypoints2d.parquet", KIND_KEYPOINTS2D)
     tracks, info = track_camera(small_bout / "videos" / "cam01.mp4", "cam01", settings, frame_offset=2,
-                                n_boxers=2)
+                                n_persons=2)
     assert info["n_frames"] == 30 and info["bad_frames"] == []
     assert set(tracks.track_id.tolist()) == {0, 1}
     np.testing.assert_array_equal(tracks.bout_frame, tracks.frame + 2)
@@ -208,7 +208,7 @@ def test_track_camera_on_synthetic_video_with_an_empty_stretch(small_bout, tmp_p
     assert m_gap["id_switches"] == 0, m_gap
     with pytest.raises(StageError, match=r"camera 'cam01'.*no person detected in frames 10\.\.17"):
         track_camera(video, "cam01", TrackStageSettings(detector=DetectorSettings(threads=1), max_empty_s=0.2),
-                     n_boxers=2)
+                     n_persons=2)
 
 
 def _mjpg(path, n_frames: int = 12):
