@@ -221,11 +221,10 @@ def test_mjcf_round_trips(body, bout):
     np.testing.assert_allclose(again.actuator_gainprm[:, 0], model.model.actuator_gainprm[:, 0], rtol=1e-4)
 
 
-@pytest.mark.parametrize("world_offsets", [True, False])
-def test_cost_gradient_matches_finite_differences(body, bout, world_offsets):
-    settings = PhysicsSettings(tracking=TrackingSettings(world_offsets=world_offsets))
+def _touching_problem(body, bout, settings: PhysicsSettings) -> tuple[PersonProblem, object, object]:
+    """Person 0's tracking problem over frames 5-10 with person 1 moved into him (0.45 m apart, so that the
+    collision term is active) as a mocap body, windowed at knot 3 -> (problem, reference, humanoid block)."""
     fit = replace(bout, transl=bout.transl.copy())
-    # move person 1 into person 0 so that the collision term is active
     fit.transl[1, :, :2] = fit.transl[0, :, :2] + 0.45 * (fit.transl[1, :, :2] - fit.transl[0, :, :2]) / np.linalg.norm(
         fit.transl[1, :, :2] - fit.transl[0, :, :2], axis=1, keepdims=True)
     full = build_bout_model(body, fit, settings)
@@ -233,6 +232,13 @@ def test_cost_gradient_matches_finite_differences(body, bout, world_offsets):
     block = build_humanoids(full.persons, settings.humanoid, mocap=[False, True])
     problem = PersonProblem(block, 0, ref, settings.tracking)
     problem.set_window(3, {1: (ref.body_pos[1, 3:5], ref.body_quat[1, 3:5])})
+    return problem, ref, block
+
+
+@pytest.mark.parametrize("world_offsets", [True, False])
+def test_cost_gradient_matches_finite_differences(body, bout, world_offsets):
+    settings = PhysicsSettings(tracking=TrackingSettings(world_offsets=world_offsets))
+    problem, ref, block = _touching_problem(body, bout, settings)
     servo_ref = ref.ctrl[0, 3][problem._ctrl_order][problem.is_servo]
     wild = problem.clip(np.full(problem.nu, 10.0), 3)  # a wild target is held near the reference angle
     np.testing.assert_allclose(wild[problem.is_servo], servo_ref + settings.tracking.control_deviation_max_rad)
@@ -679,14 +685,7 @@ def test_knots_off_the_window_ends_hold_the_nearest_grid_knot(body, bout):
 
 def test_cost_contacts_are_the_pairs_with_another_person_or_the_floor(body, bout):
     settings = PhysicsSettings()
-    fit = replace(bout, transl=bout.transl.copy())
-    fit.transl[1, :, :2] = fit.transl[0, :, :2] + 0.45 * (fit.transl[1, :, :2] - fit.transl[0, :, :2]) / np.linalg.norm(
-        fit.transl[1, :, :2] - fit.transl[0, :, :2], axis=1, keepdims=True)
-    full = build_bout_model(body, fit, settings)
-    ref = build_reference(full, fit, 5, 10)
-    block = build_humanoids(full.persons, settings.humanoid, mocap=[False, True])
-    problem = PersonProblem(block, 0, ref, settings.tracking)
-    problem.set_window(3, {1: (ref.body_pos[1, 3:5], ref.body_quat[1, 3:5])})
+    problem, ref, block = _touching_problem(body, bout, settings)
     d = problem.d
     x = problem.state_from(ref.qpos[0, 3], ref.qvel[0, 3])
     d.qpos[:], d.qvel[:] = x[: problem.nq], x[problem.nq:]

@@ -13,9 +13,6 @@ import numpy as np
 
 from ringcap.body import BodyModelData, forward_numpy
 from ringcap.joints import COCO17
-
-HIPS = (COCO17.index("left_hip"), COCO17.index("right_hip"))
-SHOULDERS = (COCO17.index("left_shoulder"), COCO17.index("right_shoulder"))
 LEGS = ((COCO17.index("left_hip"), COCO17.index("left_knee"), COCO17.index("left_ankle")),
         (COCO17.index("right_hip"), COCO17.index("right_knee"), COCO17.index("right_ankle")))
 ANKLES = tuple(leg[2] for leg in LEGS)
@@ -30,24 +27,6 @@ def body_foot_reference(data: BodyModelData) -> tuple[float, float]:
     ankle = float(np.mean(coco[0, list(ANKLES), 1])) - sole
     legs = [np.linalg.norm(coco[0, h] - coco[0, k]) + np.linalg.norm(coco[0, k] - coco[0, a]) for h, k, a in LEGS]
     return ankle, float(np.mean(legs))
-
-
-def pelvis(points: np.ndarray) -> np.ndarray:
-    """(T, P, 3) m mid-hip point (NaN where a hip is missing)."""
-    return points[:, :, list(HIPS)].mean(axis=2)
-
-
-def spine_up(points: np.ndarray) -> tuple[np.ndarray | None, int]:
-    """The people's mean spine direction (pelvis -> neck, the mid-shoulder point) -> (unit (3,) or None, number of
-    person-frames it averages)."""
-    spine = points[:, :, list(SHOULDERS)].mean(axis=2) - pelvis(points)
-    spine = spine[np.all(np.isfinite(spine), axis=-1)]
-    length = np.linalg.norm(spine, axis=-1)
-    spine = spine[length > 1e-6] / length[length > 1e-6, None]
-    if len(spine) == 0:
-        return None, 0
-    mean = spine.mean(axis=0)
-    return (mean / np.linalg.norm(mean) if np.linalg.norm(mean) > 1e-6 else None), len(spine)
 
 
 def leg_length_m(points: np.ndarray, person: int) -> float | None:

@@ -21,11 +21,11 @@ from typing import Any
 import numpy as np
 
 from ringcap.errors import StageError
-from ringcap.ground.feet import (ANKLES, FootSamples, foot_samples, leg_length_m, lowest_foot_points, pelvis,
-                                 spine_up)
+from ringcap.ground.feet import ANKLES, FootSamples, foot_samples, leg_length_m, lowest_foot_points
 from ringcap.ground.feet3d import FootPoints
 from ringcap.ground.plane import angle_deg, fit_plane_lsq, floor_frame, ransac_plane
 from ringcap.ground.settings import GroundSettings
+from ringcap.posture import pelvis, spine_up
 
 KIND = "ground"
 WORLD_Z = np.array([0.0, 0.0, 1.0])

@@ -216,7 +216,9 @@ def _role_checks(c: _Collector, stages: Mapping[str, Any]) -> None:
     others = [pid for pid, r in roles.items() if r.get("role") != "boxer"]
     if len(boxers) < 2 or not others:
         return
-    distance = lambda a, b: roles[a]["others"].get(b, {}).get("distance_m")  # noqa: E731
+    def distance(a: str, b: str) -> float | None:
+        return roles[a]["others"].get(b, {}).get("distance_m")
+
     pair = [d for a in boxers for b in boxers if a < b and (d := distance(a, b)) is not None]
     near = [(d, a, b) for a in boxers for b in others if (d := distance(a, b)) is not None]
     if not pair or not near:

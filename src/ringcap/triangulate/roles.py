@@ -25,12 +25,13 @@ from ringcap.io.ground_truth import ROLE_BOXER as BOXER
 from ringcap.io.ground_truth import ROLE_OTHER as OTHER
 from ringcap.io.ground_truth import ROLE_REFEREE as REFEREE
 from ringcap.joints import COCO17
+from ringcap.posture import pelvis as pelvis_of
+from ringcap.posture import spine_up
 from ringcap.triangulate.stage import Joints3D
 
 FACING_WEIGHT_M = 0.5  # one unit of mutual facing (cosine, -1..1) is worth this much pelvis distance, m
 MIN_SHARED_FRAMES = 5  # a pair seen together in fewer frames is scored as apart
 
-_L_HIP, _R_HIP = COCO17.index("left_hip"), COCO17.index("right_hip")
 _L_SHOULDER, _R_SHOULDER = COCO17.index("left_shoulder"), COCO17.index("right_shoulder")
 
 
@@ -59,16 +60,6 @@ class RoleAssignment:
         return out
 
 
-def _people_up(shoulders: np.ndarray, pelvis: np.ndarray) -> np.ndarray:
-    """(T, P, 3) shoulder and pelvis centres -> (3,) unit mean pelvis-to-shoulders direction (world z if none)."""
-    spine = shoulders - pelvis
-    ok = np.isfinite(spine).all(axis=-1)
-    if not ok.any():
-        return np.array([0.0, 0.0, 1.0])
-    mean = spine[ok].mean(axis=0)
-    return mean / np.linalg.norm(mean)
-
-
 def assign_roles(points: np.ndarray, n_boxers: int, n_referees: int) -> RoleAssignment:
     """points (T, P, 17, 3) m COCO17 joints (NaN missing) -> each person's role.
 
@@ -82,9 +73,10 @@ def assign_roles(points: np.ndarray, n_boxers: int, n_referees: int) -> RoleAssi
     if n_boxers < 1 or n_referees < 0:
         raise ValueError(f"n_boxers must be >= 1 and n_referees >= 0, got {n_boxers}, {n_referees}")
     n_persons = points.shape[1]
-    pelvis = 0.5 * (points[:, :, _L_HIP] + points[:, :, _R_HIP])
-    shoulders = 0.5 * (points[:, :, _L_SHOULDER] + points[:, :, _R_SHOULDER])
-    up = _people_up(shoulders, pelvis)
+    pelvis = pelvis_of(points)
+    up, _ = spine_up(points)
+    if up is None:  # nobody's hips and shoulders seen together: the calibration's z
+        up = np.array([0.0, 0.0, 1.0])
     present = np.isfinite(pelvis).all(axis=-1)
     frames = present.sum(axis=0)
 
@@ -162,7 +154,7 @@ def between_events(points: np.ndarray, roles: tuple[str, ...], min_frames: int =
     if len(boxers) != 2:
         return []
     a, b = boxers
-    pelvis = 0.5 * (np.asarray(points)[:, :, _L_HIP] + np.asarray(points)[:, :, _R_HIP])
+    pelvis = pelvis_of(np.asarray(points, dtype=np.float64))
     axis = pelvis[:, b] - pelvis[:, a]
     length2 = np.sum(axis * axis, axis=-1)
     events: list[BetweenEvent] = []
