@@ -218,6 +218,12 @@ class Rig:
         """A rig of the named cameras, in the order given."""
         return Rig(tuple(self[n] for n in names))
 
+    def mean_image_up(self) -> np.ndarray:
+        """(3,) the mean of the cameras' image "up" directions (their -y axes) in the world, not normalised: capture
+        cameras stand upright, so it points up whatever the world frame; its length (<= 1) says how well they
+        agree, and it tilts off the vertical by the cameras' mean downward tilt."""
+        return -np.mean([c.R[1] for c in self.cameras], axis=0)
+
     def projection_matrices(self) -> np.ndarray:
         """(C, 3, 4) ideal-pinhole projection matrices, in rig order."""
         return np.stack([c.P for c in self.cameras])

@@ -1,11 +1,12 @@
 """Benchmark: mocap frames tracked per second for K = 2 on a synthetic bout, with the time split and the metrics.
 
-    OMP_NUM_THREADS=1 .venv/bin/python tests/benchmarks/bench_physics.py [seconds] [seed] [perturb|fit] [--baseline]
+    OMP_NUM_THREADS=1 .venv/bin/python tests/benchmarks/bench_physics.py [seconds] [seed] [perturb|fit|truth] [--baseline]
 
 The "kinematic fit" is either (``perturb``, the default) the synthetic ground truth perturbed by
 ``ringcap.physics.perturb`` (jitter, person 1 pushed 8 cm into person 0, everyone sunk 2 cm into the floor), or
 (``fit``) the real ``ringcap.fit.fit_bout`` on noisy synthetic 3D and 2D keypoints (bench_fit's inputs, 4 cameras;
-adds the fit's own time, about 7 s per bout-second). The time split is summed over the person threads.
+adds the fit's own time, about 7 s per bout-second), or (``truth``) the truth itself: the residual force the
+tracker needs to follow the synthetic (kinematic, not simulated) motion says how physical that motion is. The time split is summed over the person threads.
 ``--baseline`` tracks the same input a second time with :data:`BASELINE` (the tracker's settings before #19's speed
 work: Jacobians every 8 knots from each window's start, none reused, a double-precision backward pass, iterations
 every second frame) and prints the frames/s ratio and the metrics side by side: on a shared machine only such
@@ -72,8 +73,12 @@ def main(seconds: float = 2.0, seed: int = 0, source: str = "perturb", baseline:
                          stack("global_orient"), stack("body_pose"), stack("transl"))
     gt_joints = np.stack([forward_numpy(body, truth.betas[k], truth.global_orient[k], truth.body_pose[k],
                                         truth.transl[k])[1] for k in range(2)])
-    fit = perturb(truth, np.random.default_rng(seed + 1)) if source == "perturb" else kinematic_fit(
-        body, truth, seconds, seed)
+    if source == "truth":  # the truth itself: how much residual force the synthetic motion needs (its realism)
+        fit = truth
+    elif source == "perturb":
+        fit = perturb(truth, np.random.default_rng(seed + 1))
+    else:
+        fit = kinematic_fit(body, truth, seconds, seed)
     settings = PhysicsSettings()
     elapsed, cpu, timings, metrics = track(body, fit, gt_joints, settings)
     print(f"K=2, {motion.n_frames} frames ({seconds} s at 30 fps, input: {source}), {elapsed:.1f} s: "

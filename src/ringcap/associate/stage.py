@@ -109,7 +109,7 @@ def associate(keypoints: Keypoints2D, rig: Rig, settings: AssociationSettings) -
     pair_hi = np.searchsorted(pi, stops)
     track_ids = keypoints.track_id
     P_all = rig.projection_matrices()
-    tracker = Tracker(s, up=rig_up(np.array([cam.R for cam in rig])))
+    tracker = Tracker(s, up=rig_up(rig))
     records: list[Record] = []
     for lo, hi, plo, phi in zip(starts, stops, pair_lo, pair_hi):
         frame = int(frame_of[lo])

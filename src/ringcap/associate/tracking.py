@@ -9,6 +9,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ringcap.associate.settings import AssociationSettings
+from ringcap.cameras import Rig
 
 TORSO = np.array([5, 6, 11, 12])  # COCO17 shoulders and hips
 ANKLES = np.array([15, 16])
@@ -29,14 +30,12 @@ def centroid_m(joints_m: np.ndarray) -> np.ndarray:
     return joints_m[use].mean(axis=0) if len(use) else np.full(3, np.nan)
 
 
-def rig_up(cameras_R: np.ndarray) -> np.ndarray | None:
-    """(C, 3, 3) world-to-camera rotations -> (3,) unit: the world's vertical as the cameras' mean image "up"
-    (their -y axes in the world; capture cameras stand upright, whatever the calibration's world frame), or None
-    when the cameras disagree (the mean of the unit vectors shorter than 0.5). Cameras tilt down at the people,
+def rig_up(rig: Rig) -> np.ndarray | None:
+    """The rig -> (3,) unit: the world's vertical as the cameras' mean image "up" (:meth:`Rig.mean_image_up`), or
+    None when the cameras disagree (the mean of the unit vectors shorter than 0.5). Cameras tilt down at the people,
     which tilts that mean off the true vertical by their mean tilt: a world axis within ``UP_AGREEMENT_DEG`` of it
     (the usual upright calibration world, or one with z down) is taken as the vertical itself."""
-    image_up = -np.asarray(cameras_R)[:, 1, :]
-    mean = image_up.mean(axis=0)
+    mean = rig.mean_image_up()
     if np.linalg.norm(mean) < 0.5:
         return None
     mean = mean / np.linalg.norm(mean)

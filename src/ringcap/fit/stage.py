@@ -198,7 +198,7 @@ def rig_frame(rig: Rig) -> tuple[np.ndarray, np.ndarray]:
     if len(rig) == 0:
         return np.eye(3), np.zeros(3)
     rotations = np.array([cam.R for cam in rig])
-    up = -rotations[:, 1].mean(axis=0)  # the cameras' mean image "up" in the world
+    up = rig.mean_image_up()
     up = up / np.linalg.norm(up) if np.linalg.norm(up) > 1e-6 else -rotations[0, 1]
     forward = rotations[0, 2] - (rotations[0, 2] @ up) * up  # the first camera's view, levelled
     if np.linalg.norm(forward) < 1e-6:

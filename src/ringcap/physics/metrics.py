@@ -8,14 +8,14 @@ from __future__ import annotations
 
 from typing import Any
 
-import mujoco
 import numpy as np
 
 from ringcap.eval import (accel_error_mm_s2, floor_penetration_mm, foot_skating_mm, interpenetration_depth_mm, mpjpe_mm,
                           person_mapping)
 from ringcap.physics.frame import result_in_frame, sequence_in_frame
 from ringcap.physics.humanoid import HumanoidModel
-from ringcap.physics.mpc import PhysicsResult, body_segments
+from ringcap.physics.kinematics import forward_bodies
+from ringcap.physics.mpc import PhysicsResult
 from ringcap.physics.reference import SmplSequence, person_qpos
 
 FOOT_JOINTS_SMPL = (7, 8, 10, 11)  # ankles and feet (toes)
@@ -24,19 +24,8 @@ CONTACT_HEIGHT_M = 0.05  # a foot joint this close to the floor is in contact (r
 
 def kinematic_bodies(model: HumanoidModel, fit: SmplSequence) -> tuple[np.ndarray, np.ndarray]:
     """The kinematic fit posed on the humanoids -> joints (K, T, 24, 3) m and capsules (K, T, 24, 2, 3) m."""
-    m, d = model.model, mujoco.MjData(model.model)
-    K, T = fit.n_persons, fit.n_frames
-    qpos = [person_qpos(fit, k, body) for k, body in enumerate(model.persons)]
-    ends = [p.segments()[0] for p in model.persons]
-    joints, caps = np.zeros((K, T, 24, 3)), np.zeros((K, T, 24, 2, 3))
-    for t in range(T):
-        for k, ix in enumerate(model.index):
-            d.qpos[ix.qpos] = qpos[k][t]
-        mujoco.mj_kinematics(m, d)
-        for k, ix in enumerate(model.index):
-            joints[k, t] = d.site_xpos[ix.site]
-            caps[k, t] = body_segments(d, ix.body, ends[k])
-    return joints, caps
+    qpos = np.stack([person_qpos(fit, k, body) for k, body in enumerate(model.persons)])
+    return forward_bodies(model, qpos)
 
 
 def _pair_penetration_mm(capsules: np.ndarray, radii: np.ndarray) -> np.ndarray:
