@@ -18,6 +18,10 @@ synthetic:
   demo01: {seed: 1, seconds: 8.0, fps: 30, n_cameras: 4, width: 640, height: 480}
   demo02: {seed: 2, seconds: 10.0, fps: 30, n_cameras: 4, width: 640, height: 480}
 
+# The ring's extent: after the roles are named, people of role 'other' standing farther than half width + margin
+# from the ring's centre (null: where the cameras' optical axes meet) are dropped from the 3D tables.
+roles: {ring_half_width_m: 3.0, ring_margin_m: 0.5, ring_centre_m: null, keep_outside: false}
+
 ingest:
   fps_tolerance: 0.01              # relative (1 %)
   max_frame_mismatch: 0            # frames, after the declared offsets

@@ -206,6 +206,55 @@ def test_no_predictions_and_duplicate_ids() -> None:
         tracking_metrics(np.zeros(2, int), np.ones(2, int), gt[2][:2], *gt, fps=30.0)
 
 
+def _ring(n_frames: int = 40) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Two boxers (ids 0, 1) and a referee (2) in separate boxes over ``n_frames``: frames, ids, boxes, roles."""
+    frames = np.repeat(np.arange(n_frames), 3)
+    ids = np.tile([0, 1, 2], n_frames)
+    boxes = np.tile([[0.0, 0.0, 10.0, 20.0], [50.0, 0.0, 60.0, 20.0], [100.0, 0.0, 110.0, 20.0]], (n_frames, 1))
+    return frames, ids, boxes, np.array(["boxer", "boxer", "referee"])[ids]
+
+
+def test_role_metrics_of_a_clean_run_and_of_a_referee_taking_a_boxers_id() -> None:
+    frames, ids, boxes, roles = _ring()
+    clean = tracking_metrics(frames, ids, boxes, frames, ids + 100, boxes, fps=30.0, gt_roles=roles)
+    assert clean["role_confusion_frac"] == 0.0 and clean["idf1"] == pytest.approx(1.0)
+    assert set(clean["per_role"]) == {"boxer", "referee"}
+    assert clean["per_role"]["boxer"]["idf1"] == clean["per_role"]["referee"]["idf1"] == pytest.approx(1.0)
+    assert clean["per_role"]["boxer"]["num_persons"] == 2
+    # Frames 10-14 (N = 5): boxer 0 is missed and the referee carries boxer 0's id 100.
+    pred = ids + 100
+    stolen = (frames >= 10) & (frames < 15)
+    pred[stolen & (ids == 2)] = 100
+    keep = ~(stolen & (ids == 0))
+    m = tracking_metrics(frames, ids, boxes, frames[keep], pred[keep], boxes[keep], fps=30.0, gt_roles=roles)
+    assert m["role_confusion_frames"] == 5
+    assert m["role_confusion_frac"] == pytest.approx(5 / (35 + 40 + 40))  # over the matched frames in the ring
+    # IDF1's mapping: 100 -> boxer 0 (35 frames), 102 -> referee (35); boxer IDTP 75, IDFN 5, IDFP 5 (100 on the
+    # referee); referee IDTP 35, IDFN 5, IDFP 0. The roles add up to the global IDF1.
+    assert m["per_role"]["boxer"]["idf1"] == pytest.approx(150 / 160)
+    assert m["per_role"]["referee"]["idf1"] == pytest.approx(70 / 75)
+    assert m["per_role"]["referee"]["id_switches"] == 2
+    assert m["idf1"] == pytest.approx(220 / 235)
+    # A boxer and the referee exchanging ids for 5 frames: both sides count.
+    swapped = ids + 100
+    swapped[stolen & (ids == 0)], swapped[stolen & (ids == 2)] = 102, 100
+    m = tracking_metrics(frames, ids, boxes, frames, swapped, boxes, fps=30.0, gt_roles=roles)
+    assert m["role_confusion_frac"] == pytest.approx(10 / 120)
+
+
+def test_role_metrics_of_boxers_only_and_bad_roles() -> None:
+    frames, ids, boxes, _ = _ring()
+    two = ids < 2
+    frames, ids, boxes = frames[two], ids[two], boxes[two]
+    plain = tracking_metrics(frames, ids, boxes, frames, ids + 7, boxes, fps=30.0)
+    m = tracking_metrics(frames, ids, boxes, frames, ids + 7, boxes, fps=30.0, gt_roles=np.full(len(ids), "boxer"))
+    assert set(m["per_role"]) == {"boxer"} and m["role_confusion_frac"] == 0.0
+    assert {k: m[k] for k in plain} == plain  # the keys without roles are unchanged
+    with pytest.raises(ValueError, match="two roles"):
+        tracking_metrics(frames, ids, boxes, frames, ids, boxes, fps=30.0,
+                         gt_roles=np.where(frames < 3, "referee", "boxer"))
+
+
 def test_identity_accuracy_optimal_and_majority_mappings() -> None:
     # True A in frames 0-9, always estimate 1. True B in frames 0-19: estimate 2 (frames 0-3), 3 (4-9), 1 (10-19).
     a_frames, b_frames = np.arange(10), np.arange(20)

@@ -167,13 +167,22 @@ def refereed_bout(tmp_path_factory):
 def _reconstruct(root, n_in_ring: int, referees: int) -> dict:
     """Ground-truth 2D of everyone in view (as a detector sees them) -> association of ``n_in_ring`` persons ->
     triangulation -> roles -> metrics against the truth of every role."""
+    from ringcap.triangulate.metrics import read_ground_truth_joints
+
+    joints, _ = _triangulate_with_roles(root, n_in_ring, referees)
+    return triangulation_metrics(joints, read_ground_truth_joints(root / "ground_truth", roles=None))
+
+
+def _triangulate_with_roles(root, n_persons: int, referees: int, ring: bool = False):
+    """As :func:`_reconstruct`, to the joints with roles (with ``ring``, the referee chosen among the persons
+    inside the ring first, as the workflow does) -> (joints, rig)."""
+    from ringcap.triangulate.ring import RoleSettings, outside_ring, ring_centre
     from ringcap.associate.settings import AssociationSettings
     from ringcap.associate.stage import associate
     from ringcap.io.calibration import read_calibration
     from ringcap.io.ground_truth import KIND_KEYPOINTS2D, read_ground_truth
     from ringcap.io.keypoints2d import Keypoints2D
     from ringcap.source2d import noisy_keypoints_from_ground_truth
-    from ringcap.triangulate.metrics import read_ground_truth_joints
     from ringcap.triangulate.noise import NoiseSettings
     from ringcap.triangulate.stage import TriangulationSettings, triangulate_bout
 
@@ -181,10 +190,11 @@ def _reconstruct(root, n_in_ring: int, referees: int) -> dict:
     table = read_ground_truth(root / "ground_truth" / "keypoints2d.parquet", KIND_KEYPOINTS2D, roles=None)
     keypoints = Keypoints2D.concat(noisy_keypoints_from_ground_truth(table, c, NoiseSettings(), i)
                                    for i, c in enumerate(rig.names)).sorted()
-    association = associate(keypoints, rig, AssociationSettings(n_persons=n_in_ring))
+    association = associate(keypoints, rig, AssociationSettings(n_persons=n_persons))
     joints = triangulate_bout(keypoints, association, rig, TriangulationSettings(), fps_hz=FPS, bout="refereed")
-    joints, _ = with_roles(joints, 2, referees)
-    return triangulation_metrics(joints, read_ground_truth_joints(root / "ground_truth", roles=None))
+    outside = outside_ring(joints, ring_centre(rig, RoleSettings()), RoleSettings()) if ring else None
+    joints, _ = with_roles(joints, 2, referees, outside)
+    return joints, rig
 
 
 def test_a_referee_in_the_sheet_keeps_the_boxers_identities(refereed_bout):
@@ -226,3 +236,176 @@ def test_the_referee_between_the_boxers_at_the_break_and_an_id_handed_over_there
     alone = {"stages": {"triangulate": {"roles": with_roles(_joints(in_ring[:, :2]), 2, 0)[1].to_json(
         np.array([0, 10]))}}}
     assert roles_section(BoutData("b", "all", {"n_boxers": 2}, metrics=alone), QASettings()) is None
+
+
+def test_track_metrics_score_each_role_and_a_referee_on_a_boxers_id(refereed_bout):
+    """Tracks made from the rendered bout's true boxes of one camera: perfect, then with the referee carrying boxer
+    0's id while boxer 0 is not detected (frames 10-19): exactly the referee's matched rows there are confused."""
+    from ringcap.io.ground_truth import IN_RING, KIND_KEYPOINTS2D, read_ground_truth
+    from ringcap.track import gt_boxes, summarize_camera_metrics, track_metrics
+    from ringcap.track.table import Tracks
+
+    truth = read_ground_truth(refereed_bout / "ground_truth" / "keypoints2d.parquet", KIND_KEYPOINTS2D,
+                              roles=IN_RING)
+    assert set(truth.column("person").to_pylist()) == {0, 1, 2}  # the people outside are not the tracker's
+    frames, persons, boxes = gt_boxes(truth, "cam01")
+    seen = np.isfinite(boxes).all(axis=1)  # boxes of persons large enough in view
+    frames, persons, boxes = frames[seen], persons[seen], boxes[seen]
+    assert {0, 2} <= set(persons.tolist())
+
+    def tracks(keep: np.ndarray, ids: np.ndarray) -> Tracks:
+        return Tracks("cam01", frames[keep], frames[keep], ids[keep], boxes[keep].astype(np.float32),
+                      np.ones(int(keep.sum()), np.float32))
+
+    n_frames = int(frames.max()) + 1
+    clean = track_metrics(tracks(np.ones(len(frames), bool), persons + 5), truth, FPS, n_frames)
+    assert set(clean["per_role"]) == {"boxer", "referee"} and clean["role_confusion_frac"] == 0.0
+    assert clean["per_role"]["boxer"]["idf1"] == clean["per_role"]["referee"]["idf1"] == 1.0
+    window = (frames >= 10) & (frames < 20)
+    ids = np.where(window & (persons == 2), 5, persons + 5)
+    keep = ~(window & (persons == 0))
+    stolen = track_metrics(tracks(keep, ids), truth, FPS, n_frames)
+    n_stolen = int((window & (persons == 2)).sum())
+    assert n_stolen > 0
+    assert stolen["role_confusion_frac"] == pytest.approx(n_stolen / int(keep.sum()))
+    assert stolen["per_role"]["referee"]["idf1"] < 1.0 and stolen["per_role"]["boxer"]["idf1"] < 1.0
+    summary = summarize_camera_metrics({"cam01": clean, "cam02": stolen})
+    assert summary["role_confusion_frac_worst"] == stolen["role_confusion_frac"]
+    assert summary["per_role"]["referee"]["idf1_worst"] == stolen["per_role"]["referee"]["idf1"]
+
+
+# --- the ring's extent (people outside the ropes are not reconstructed unless asked) --------------------------------
+def _moved_rig(rig, turn: np.ndarray, shift: np.ndarray):
+    """The same cameras in a world moved by x' = turn x + shift."""
+    from ringcap.cameras import Camera, Rig
+
+    return Rig(tuple(Camera(c.name, c.K, c.dist, c.R @ turn.T, c.t - c.R @ turn.T @ shift, c.image_size)
+                     for c in rig))
+
+
+def test_people_outside_the_ring_are_dropped_in_any_world_frame_and_kept_when_asked(ring):
+    from ringcap.synth.rig import ring_rig
+    from ringcap.triangulate.ring import RoleSettings, axes_meeting_point, drop_outside, outside_ring, ring_centre
+
+    rig = ring_rig(4, 320, 240, seed=3)  # aimed within 0.3 m of the ring's centre
+    centre = ring_centre(rig, RoleSettings())
+    assert np.linalg.norm(centre[:2]) < 0.3
+    joints, _ = with_roles(_joints(ring), 2, 1)  # boxers 0, 10; referee 20; outside 30, 40, 50
+    assert joints.role == ("boxer", "boxer", "referee", "other", "other", "other")
+    kept, report = drop_outside(joints, centre, RoleSettings())
+    assert kept.role == ("boxer", "boxer", "referee") and kept.person_id.tolist() == [0, 10, 20]
+    np.testing.assert_array_equal(kept.points, joints.points[:, :3])
+    assert set(kept.to_table().column("role").to_pylist()) == {"boxer", "referee"}
+    assert [pid for pid, r in report.items() if r["dropped"]] == [30, 40, 50]
+    assert all(report[pid]["ring_distance_m"] > 3.5 for pid in (30, 40, 50))
+    assert all(report[pid]["ring_distance_m"] < 3.5 for pid in (0, 10, 20))
+    assert "outside the ring" in str(report[30]["dropped"])
+    # asked to keep them, nobody is dropped; a ring too small for anyone still keeps the boxers and the referee
+    assert drop_outside(joints, centre, RoleSettings(keep_outside=True))[0] is joints
+    tiny = drop_outside(joints, centre, RoleSettings(ring_half_width_m=0.01, ring_margin_m=0.0))[0]
+    assert tiny.role == ("boxer", "boxer", "referee")
+    # the calibration world tilted, turned and shifted: the same centre (moved along) and the same people dropped
+    turn = Rotation.from_euler("xzx", [10.0, 40.0, 90.0], degrees=True).as_matrix()
+    shift = np.array([3.0, -1.3, 7.0])
+    moved_centre = axes_meeting_point(_moved_rig(rig, turn, shift))
+    np.testing.assert_allclose(moved_centre, turn @ centre + shift, atol=1e-9)
+    moved = with_roles(_joints(ring @ turn.T + shift), 2, 1)[0]
+    _, moved_report = drop_outside(moved, moved_centre, RoleSettings())
+    assert {p: r["dropped"] is not None for p, r in moved_report.items()} == {
+        p: r["dropped"] is not None for p, r in report.items()}
+    for pid in report:
+        assert moved_report[pid]["ring_distance_m"] == pytest.approx(report[pid]["ring_distance_m"], abs=1e-9)
+    # a person outside whose hips are never seen is placed by his other joints
+    hipless = ring.copy()
+    hipless[:, 3, [11, 12]] = np.nan
+    _, hipless_report = drop_outside(with_roles(_joints(hipless), 2, 1)[0], centre, RoleSettings())
+    assert hipless_report[30]["dropped"] and hipless_report[30]["ring_distance_m"] > 3.5
+    # a spectator listed before the referee, both seen throughout: the referee is the one inside the ring
+    spectator_first = ring[:, [0, 1, 3, 2]]
+    assert assign_roles(spectator_first, 2, 1).roles == ("boxer", "boxer", "referee", "other")  # the tie's order
+    flags = outside_ring(_joints(spectator_first), centre, RoleSettings())
+    assert flags.tolist() == [False, False, True, False]
+    assert assign_roles(spectator_first, 2, 1, flags).roles == ("boxer", "boxer", "other", "referee")
+    # a centre from the config wins
+    far = RoleSettings(ring_centre_m=(40.0, 0.0, 0.0))
+    assert ring_centre(rig, far).tolist() == [40.0, 0.0, 0.0]
+
+
+def test_ring_settings_match_the_schema_and_reject_bad_values():
+    from pathlib import Path
+
+    from ringcap.errors import ConfigError
+    from ringcap.io.sheet import load_schema
+    from ringcap.settings import parse_settings, settings_defaults
+    from ringcap.triangulate.ring import RoleSettings
+
+    schema = load_schema(Path(__file__).resolve().parents[1] / "workflow" / "schemas" / "config.schema.yaml")
+    section = schema["properties"]["roles"]["properties"]
+    assert {k: v["default"] for k, v in section.items()} == settings_defaults(RoleSettings)
+    assert parse_settings(RoleSettings, {"ring_centre_m": [1, 2, 0]}, "roles").ring_centre_m == (1, 2, 0)
+    with pytest.raises(ConfigError, match="ring_half_width_m"):
+        RoleSettings(ring_half_width_m=0.0)
+    with pytest.raises(ConfigError, match="ring_centre_m"):
+        RoleSettings(ring_centre_m=(1.0, 2.0))  # type: ignore[arg-type]
+
+
+def test_everyone_associated_ends_with_nobody_outside_the_ropes_in_the_joints(refereed_bout):
+    """The rendered bout's 2D of everyone in view, the association asked for more persons than the ring holds: the
+    people outside the ropes it keeps are named ``other`` and dropped; with ``keep_outside`` they stay."""
+    from ringcap.triangulate.metrics import read_ground_truth_joints
+    from ringcap.triangulate.ring import RoleSettings, drop_outside, ring_centre
+
+    joints, rig = _triangulate_with_roles(refereed_bout, 5, 1, ring=True)
+    truth = read_ground_truth_joints(refereed_bout / "ground_truth", roles=None)
+    everyone = triangulation_metrics(joints, truth)
+    assert everyone["per_role"]["outside_persons"] >= 1  # the association kept someone from outside
+    kept, report = drop_outside(joints, ring_centre(rig, RoleSettings()), RoleSettings())
+    m = triangulation_metrics(kept, truth)
+    assert m["per_role"]["outside_persons"] == 0 and sorted(kept.role) == ["boxer", "boxer", "referee"]
+    assert m["id_accuracy"] >= 0.99 and m["per_role"]["referee"]["id_accuracy"] >= 0.99
+    assert sum(r["dropped"] is not None for r in report.values()) == len(joints.person_id) - 3
+    assert drop_outside(joints, ring_centre(rig, RoleSettings()), RoleSettings(keep_outside=True))[0] is joints
+
+
+# --- roles through the fit's and the physics' tables ---------------------------------------------------------------
+def _fit(role: tuple[str, ...] | None):
+    from ringcap.fit.result import SMPLFit
+
+    t, p = 4, 3
+    rng = np.random.default_rng(0)
+    transl = rng.normal(size=(t, p, 3))
+    transl[0, 2] = np.nan  # the referee enters at frame 1
+    return SMPLFit(np.arange(10, 10 + t), np.array([0, 10, 20]), rng.normal(size=(p, 16)),
+                   rng.normal(size=(t, p, 3)), rng.normal(size=(t, p, 23, 3)), transl,
+                   rng.normal(size=(t, p, 24, 3)), rng.normal(size=(t, p, 17, 3)), role=role)
+
+
+def test_roles_travel_through_the_fit_and_physics_tables(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from ringcap.errors import StageError
+    from ringcap.fit.result import SMPLFit
+    from ringcap.io.tables import TABLES, column_problems, with_role_column
+    from ringcap.physics.io import read_fit_roles
+
+    roles = ("boxer", "referee", "boxer")
+    table = _fit(roles).to_table()
+    assert set(zip(table["person_id"].to_pylist(), table["role"].to_pylist())) == {
+        (0, "boxer"), (10, "referee"), (20, "boxer")}
+    assert SMPLFit.from_table(table).role == roles
+    assert not column_problems(table.schema, TABLES["smpl_fit"])
+    plain = _fit(None).to_table()
+    assert "role" not in plain.column_names and SMPLFit.from_table(plain).role is None
+    assert not column_problems(plain.schema, TABLES["smpl_fit"])  # the column is optional
+    # the physics adapter: the fit file's roles onto the physics table's persons
+    pq.write_table(table, tmp_path / "fit.parquet")
+    pq.write_table(plain, tmp_path / "plain.parquet")
+    assert read_fit_roles(tmp_path / "fit.parquet") == {0: "boxer", 10: "referee", 20: "boxer"}
+    assert read_fit_roles(tmp_path / "plain.parquet") is None
+    physics = pa.table({"frame": pa.array([0, 0, 1], pa.int32()), "person_id": pa.array([10, 20, 10], pa.int8())})
+    with_roles_table = with_role_column(physics, read_fit_roles(tmp_path / "fit.parquet"))
+    assert with_roles_table["role"].to_pylist() == ["referee", "boxer", "referee"]
+    assert with_role_column(physics, None) is physics
+    with pytest.raises(StageError, match=r"no role for person id\(s\) \[20\]"):
+        with_role_column(physics, {10: "referee"})

@@ -369,6 +369,42 @@ properties:
             type: boolean
             default: true
     additionalProperties: false
+  roles:
+    type: object
+    default: {}
+    description: The ring's extent after the roles are named (ringcap.triangulate.ring). Persons of role 'other' whose
+      median pelvis lies farther from the ring's centre (horizontally, across the people's up) than ring_half_width_m
+      + ring_margin_m are dropped from the 3D tables and reported in stages.triangulate.roles; boxers and referees
+      are never dropped. The ring is the disc of that radius (a calibration does not say how the ring's square is
+      turned). Outside people reach the triangulation only where the association keeps them (association.n_persons
+      above the sheet's n_boxers + referees).
+    properties:
+      ring_half_width_m:
+        description: Half the ring's width inside the ropes, m.
+        type: number
+        exclusiveMinimum: 0
+        default: 3.0
+      ring_margin_m:
+        description: How far beyond ring_half_width_m a person still counts as in the ring, m.
+        type: number
+        minimum: 0
+        default: 0.5
+      ring_centre_m:
+        description: The ring's centre (x, y, z) in the calibration's world, m; null takes the point nearest all the
+          bout's cameras' optical axes (least squares).
+        type:
+        - array
+        - 'null'
+        items:
+          type: number
+        minItems: 3
+        maxItems: 3
+        default: null
+      keep_outside:
+        description: Keep the people outside the ring in the 3D tables (and the fit and physics after them).
+        type: boolean
+        default: false
+    additionalProperties: false
   tracking:
     type: object
     default: {}

@@ -1,6 +1,7 @@
 """Adapter: join one camera set's segment fits into the bout's fit; write it and its metrics."""
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 from ringcap.associate import read_association
@@ -27,11 +28,14 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
     body = load_body_model(settings.body_model_path, settings.gender)
     pieces = [read_segment_fit(path, bout=wc.bout) for path in snakemake.input.segments]
     fit = join_fits(pieces, plan, shape, body, settings, bout=wc.bout)
+    joints = read_joints3d(snakemake.input.joints3d)
+    if joints.role is not None:  # the triangulation's roles travel with the persons
+        role_of = dict(zip(joints.person_id.tolist(), joints.role))
+        fit = replace(fit, role=tuple(role_of[int(p)] for p in fit.person_id))
     write_table(fit.to_table(), snakemake.output.fit, kind="smpl_fit",
                 extra={**SMPLFit.table_metadata(body.name), "bout": wc.bout, "camset": wc.camset,
                        "cameras": list(rig.names), "fps": manifest["fps"], "segments": len(plan),
                        "config_hash": config_hash(snakemake.params.settings)})
-    joints = read_joints3d(snakemake.input.joints3d)
     keypoints, association = read_camera_set(snakemake.input.keypoints), read_association(snakemake.input.association)
     truth = Path(snakemake.params.ground_truth) if snakemake.params.ground_truth else None
     tables = ((gt.read_ground_truth(truth / "smpl.parquet", gt.KIND_SMPL),

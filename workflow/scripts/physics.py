@@ -12,9 +12,10 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 from ringcap.body import load_body_model  # noqa: E402
 from ringcap.io.atomic import write_text  # noqa: E402
 from ringcap.io.parquet import config_hash, write_table  # noqa: E402
+from ringcap.io.tables import with_role_column  # noqa: E402
 from ringcap.logs import job_logging  # noqa: E402
 from ringcap.physics import KIND, PhysicsSettings, build_bout_model, physics_metrics, to_table  # noqa: E402
-from ringcap.physics.io import read_fit, read_ground_truth_smpl24, read_segment_result  # noqa: E402
+from ringcap.physics.io import read_fit, read_fit_roles, read_ground_truth_smpl24, read_segment_result  # noqa: E402
 from ringcap.physics.join import join_results  # noqa: E402
 from ringcap.physics.simulation_frame import simulation_frame  # noqa: E402
 from ringcap.segments import SegmentPlan  # noqa: E402
@@ -35,7 +36,9 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
     result = join_results(pieces, plan, model, fit, world_to_floor, bout=wc.bout)
     floor = {"source": "physics.floor_z_m" if settings.floor_z_m is not None else ground["source"],
              "world_to_floor": world_to_floor.tolist(), "ground_json": snakemake.input.ground}
-    write_table(to_table(result), snakemake.output.motion, kind=KIND,
+    # every person of the fit is simulated as a humanoid, the referee too; the table carries the fit's roles
+    motion = with_role_column(to_table(result), read_fit_roles(snakemake.input.fit))
+    write_table(motion, snakemake.output.motion, kind=KIND,
                 extra={"bout": wc.bout, "camset": wc.camset, "fps": manifest["fps"], "units": "m, rad, N, mm",
                        "config_hash": config_hash(settings), "frame": "world (the calibration's)",
                        "floor_frame": floor, "segments": len(plan)})

@@ -24,7 +24,8 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera {wc.camera!r
         "n_frames": info["n_frames"], "bad_frames": info["bad_frames"], "detector": settings.detector.model,
         "config_hash": config_hash(snakemake.params.settings)})
     gt = snakemake.params.ground_truth
-    # the persons in the ring (boxers and referee) are the ones the tracker gives ids to
+    # the persons in the ring (boxers and referee) are the ones the tracker gives ids to; their role column scores
+    # each role apart (per_role, role_confusion_frac)
     truth = read_ground_truth(Path(gt) / "keypoints2d.parquet", KIND_KEYPOINTS2D, roles=IN_RING) if gt else None
     metrics = track_metrics(tracks, truth, manifest["fps"], info["n_frames"])
     metrics.update(bad_frames=len(info["bad_frames"]),

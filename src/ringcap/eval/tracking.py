@@ -10,7 +10,7 @@ assignment for the rest.
 
 from __future__ import annotations
 
-from typing import Callable, Literal, overload
+from typing import Any, Callable, Literal, overload
 
 import motmetrics as mm
 import numpy as np
@@ -18,6 +18,8 @@ from scipy.optimize import linear_sum_assignment
 
 _SUMMARY = ("idf1", "idp", "idr", "mota", "motp", "precision", "recall", "num_switches", "num_frames",
             "num_matches", "num_misses", "num_false_positives", "num_objects")
+
+ROLE_BOXER, ROLE_REFEREE = "boxer", "referee"  # the ground truth's role names (ringcap.io.ground_truth)
 
 DistanceFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -104,9 +106,83 @@ def box_coverage(a_xyxy: np.ndarray, b_xyxy: np.ndarray) -> np.ndarray:
     return np.clip(width, 0.0, None) * np.clip(height, 0.0, None) / area[:, None]
 
 
+def _role_of_id(ids: np.ndarray, roles: np.ndarray) -> dict[Any, str]:
+    """Per-row ids (N,) and roles (N,) str -> {id: role}; an id with two roles is an error."""
+    roles = np.asarray(roles).astype(str)
+    if roles.shape != ids.shape:
+        raise ValueError(f"gt_roles {roles.shape} must have one role per gt row {ids.shape}")
+    out: dict[Any, str] = {}
+    for i, r in zip(ids.tolist(), roles.tolist()):
+        if out.setdefault(i, r) != r:
+            raise ValueError(f"gt person {i!r} has two roles: {out[i]!r} and {r!r}")
+    return out
+
+
+def _identity_mapping(acc: mm.MOTAccumulator) -> tuple[dict[int, int], dict, dict, dict]:
+    """The IDF1 global one-to-one id assignment of motmetrics -> ({gt code: pred code}, gt frame counts,
+    pred frame counts, {(gt, pred): frames within the threshold}); codes as fed to the accumulator."""
+    df_map = mm.metrics.events_to_df_map(acc.events)
+    ocs, hcs, tps = mm.metrics.extract_counts_from_df_map(df_map)
+    oids, hids = sorted(ocs), sorted(hcs)
+    if not oids or not hids:
+        return {}, ocs, hcs, tps
+    assignment = mm.metrics.id_global_assignment(df_map)
+    mapping = {int(oids[r]): int(hids[c]) for r, c in zip(assignment["rids"], assignment["cids"])
+               if r < len(oids) and c < len(hids)}
+    return mapping, ocs, hcs, tps
+
+
+def role_metrics(acc: mm.MOTAccumulator, role_of_code: dict[int, str]) -> dict[str, Any]:
+    """Identity metrics per role from an accumulator whose truth ids are the codes of ``role_of_code``.
+
+    The id mapping is IDF1's (one-to-one over all persons, whatever their role). ``per_role[role]``: ``idf1, idp,
+    idr`` of that role's persons (identity true positives, misses and false positives of the persons of that role and
+    of the predicted ids mapped to them: predicted ids mapped to nobody count for no role), ``recall`` (CLEAR MOT
+    matched share of their frames), ``id_switches``, ``num_objects``, ``num_persons``. ``role_confusion_frac``: of
+    the CLEAR MOT matched frames of the boxers and the referee, the share in which a boxer was matched to a predicted
+    id mapped to another person, or the referee to an id mapped to a boxer (NaN without such frames);
+    ``role_confusion_frames`` the count.
+    """
+    mapping, ocs, hcs, tps = _identity_mapping(acc)
+    owner = {h: g for g, h in mapping.items()}  # predicted id -> the true person it stands for
+    events = acc.mot_events
+    matched = events[events["Type"].isin(["MATCH", "SWITCH"])]
+    m_gt = matched["OId"].to_numpy(dtype=np.int64)
+    m_pred = matched["HId"].to_numpy(dtype=np.int64)
+    truth = events[events["Type"].isin(["MATCH", "SWITCH", "MISS"])]["OId"].to_numpy(dtype=np.int64)
+    switches = events[events["Type"] == "SWITCH"]["OId"].to_numpy(dtype=np.int64)
+    per_role: dict[str, dict[str, float]] = {}
+    for role in sorted(set(role_of_code.values())):
+        codes = [g for g, r in role_of_code.items() if r == role]
+        idtp = idfn = idfp = 0.0
+        for g in codes:
+            tp = float(tps.get((g, mapping[g]), 0)) if g in mapping else 0.0
+            idtp += tp
+            idfn += float(ocs.get(g, 0)) - tp
+            idfp += float(hcs[mapping[g]]) - tp if g in mapping else 0.0
+        n_objects = int(np.isin(truth, codes).sum())
+        per_role[role] = {
+            "idf1": 2 * idtp / (2 * idtp + idfp + idfn) if idtp + idfp + idfn else float("nan"),
+            "idp": idtp / (idtp + idfp) if idtp + idfp else float("nan"),
+            "idr": idtp / (idtp + idfn) if idtp + idfn else float("nan"),
+            "recall": int(np.isin(m_gt, codes).sum()) / n_objects if n_objects else float("nan"),
+            "id_switches": float(np.isin(switches, codes).sum()), "num_objects": float(n_objects),
+            "num_persons": float(len(codes))}
+    in_ring = np.array([role_of_code.get(int(g)) in (ROLE_BOXER, ROLE_REFEREE) for g in m_gt], bool)
+    stands_for = np.array([owner.get(int(h), -1) for h in m_pred], np.int64)
+    boxer = np.array([role_of_code.get(int(g)) == ROLE_BOXER for g in m_gt], bool)
+    owner_is_boxer = np.array([role_of_code.get(int(o)) == ROLE_BOXER for o in stands_for], bool)
+    confused = (boxer & (stands_for >= 0) & (stands_for != m_gt)) | (
+        (in_ring & ~boxer) & owner_is_boxer)
+    n = int(in_ring.sum())
+    return {"per_role": per_role, "role_confusion_frames": int(confused.sum()),
+            "role_confusion_frac": int(confused.sum()) / n if n else float("nan")}
+
+
 def tracking_metrics(gt_frames: np.ndarray, gt_ids: np.ndarray, gt_boxes: np.ndarray,
                      pred_frames: np.ndarray, pred_ids: np.ndarray, pred_boxes: np.ndarray,
-                     iou_threshold: float = 0.5, *, fps: float, num_frames: int | None = None) -> dict[str, float]:
+                     iou_threshold: float = 0.5, *, fps: float, num_frames: int | None = None,
+                     gt_roles: np.ndarray | None = None) -> dict[str, Any]:
     """CLEAR MOT and IDF1 of box tracks in one view; a pair may match when IoU >= ``iou_threshold``.
 
     Returns ``idf1, idp, idr`` (global one-to-one id mapping maximising identity true positives), ``mota``,
@@ -114,19 +190,27 @@ def tracking_metrics(gt_frames: np.ndarray, gt_ids: np.ndarray, gt_boxes: np.nda
     different id than at its last match -- two persons exchanging ids count 2), ``id_switches_per_min`` over
     ``duration_s = num_frames / fps`` (num_frames defaults to the frame span, max - min + 1, of all rows), and the
     counts ``num_frames`` (frames with any row), ``num_matches, num_misses, num_false_positives, num_objects``.
+    With ``gt_roles`` (N,) str ('boxer', 'referee', 'other'; one per gt row, constant per person) it adds
+    :func:`role_metrics`' ``per_role`` (only the roles present), ``role_confusion_frac`` and
+    ``role_confusion_frames``.
     """
     gt_boxes = np.asarray(gt_boxes, dtype=np.float64).reshape(-1, 4)
     pred_boxes = np.asarray(pred_boxes, dtype=np.float64).reshape(-1, 4)
+    role_of_id = _role_of_id(np.asarray(gt_ids), gt_roles) if gt_roles is not None else None
     gf, gi, gb = _detections(gt_frames, gt_ids, gt_boxes, "gt", np.all(np.isfinite(gt_boxes), axis=1))
     pf, pi, pb = _detections(pred_frames, pred_ids, pred_boxes, "pred", np.all(np.isfinite(pred_boxes), axis=1))
-    gc, pc, _, _ = _codes(gi, pi)
+    gc, pc, gt_table, _ = _codes(gi, pi)
 
     def distance(g: np.ndarray, p: np.ndarray) -> np.ndarray:
         d = 1.0 - box_iou(gb[g], pb[p])
         d[d > 1.0 - iou_threshold] = np.nan
         return d
 
-    return _summary(_accumulate(gf, gc, pf, pc, distance), np.concatenate([gf, pf]), fps, num_frames)
+    acc = _accumulate(gf, gc, pf, pc, distance)
+    out: dict[str, Any] = dict(_summary(acc, np.concatenate([gf, pf]), fps, num_frames))
+    if role_of_id is not None:
+        out.update(role_metrics(acc, {code: role_of_id[i] for code, i in enumerate(gt_table.tolist())}))
+    return out
 
 
 def _point_distance_fn(gp: np.ndarray, pp: np.ndarray, threshold: float) -> DistanceFn:

@@ -34,6 +34,7 @@ class SMPLFit:
     transl (T, P, 3) m; joints_smpl24 (T, P, 24, 3) m; joints_coco17 (T, P, 17, 3) m (world, Z up).
     loss_terms (from :func:`ringcap.fit.fit_bout`, not in the table): pass (``shape``/``pose``) -> stage name ->
     (P, len(ringcap.fit.optimise.TERMS)) each person's weighted loss terms at the end of that stage.
+    role (P,) each person's role from the triangulation ('boxer', 'referee', 'other'), None where not assigned.
     """
 
     frame: np.ndarray
@@ -45,6 +46,7 @@ class SMPLFit:
     joints_smpl24: np.ndarray
     joints_coco17: np.ndarray
     loss_terms: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    role: tuple[str, ...] | None = None
 
     @property
     def present(self) -> np.ndarray:
@@ -66,7 +68,10 @@ class SMPLFit:
             "joints_coco17_m": _fixed(self.joints_coco17[ti, pi].astype(np.float32), 51, pa.float32()),
         }
         schema = tables.smpl_fit_schema(s)
-        return pa.Table.from_arrays([columns[name] for name in schema.names], schema=schema)
+        table = pa.Table.from_arrays([columns[name] for name in schema.names], schema=schema)
+        if self.role is None:
+            return table
+        return tables.with_role_column(table, dict(zip(self.person_id.tolist(), self.role)))
 
     @staticmethod
     def table_metadata(body_model: str) -> dict[str, Any]:
@@ -97,8 +102,13 @@ class SMPLFit:
 
         betas = np.zeros((len(persons), n_betas))
         betas[pi] = fixed_list_to_numpy(table["betas"], (n_betas,))
+        role = None
+        if "role" in table.column_names:
+            first = np.unique(pi, return_index=True)[1]
+            role = tuple(str(r) for r in np.asarray(table["role"].to_pylist(), dtype=object)[first])
         return cls(frames, persons, betas, grid("global_orient", (3,)), grid("body_pose", (23, 3)),
-                   grid("transl", (3,)), grid("joints_smpl24_m", (24, 3)), grid("joints_coco17_m", (17, 3)))
+                   grid("transl", (3,)), grid("joints_smpl24_m", (24, 3)), grid("joints_coco17_m", (17, 3)),
+                   role=role)
 
 
 def read_smpl_fit(path: str | os.PathLike[str]) -> SMPLFit:

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -151,6 +152,19 @@ JOINTS3D_SCHEMA = pa.schema([
     _coco("source", pa.int8()),
 ])
 JOINTS3D_ROLE = pa.field("role", pa.string())  # present where the triangulation assigned roles
+ROLE_COLUMN = JOINTS3D_ROLE  # the same optional column in the fit's and the physics' tables, from the joints3d's
+
+
+def with_role_column(table: pa.Table, roles: Mapping[int, str] | None) -> pa.Table:
+    """``table`` (with a ``person_id`` column) with :data:`ROLE_COLUMN` appended from ``roles`` {person id: role};
+    unchanged for None. A person id without a role is a :class:`StageError`."""
+    if roles is None:
+        return table
+    ids = table.column("person_id").to_numpy().astype(np.int64)
+    unknown = sorted(set(ids.tolist()) - set(roles))
+    if unknown:
+        raise StageError(f"no role for person id(s) {unknown} (roles known for {sorted(roles)})")
+    return table.append_column(ROLE_COLUMN, pa.array([roles[int(i)] for i in ids], pa.string()))
 
 
 def smpl_fit_schema(n_betas: int) -> pa.Schema:
@@ -181,6 +195,8 @@ _FRAME = ColumnDoc("frame", "frame index on the bout's synchronized timeline (0-
 _PERSON_ID = ColumnDoc("", "global person id, stable over the bout (from the association)")
 _GT_PERSON = ColumnDoc("", "boxer index (0 red corner, 1 blue corner); other people after the boxers")
 _GT_ROLE = ColumnDoc("", "'boxer', 'referee' or 'other' (outside the ropes); optional: absent = all boxers")
+_ROLE_FROM_JOINTS3D = ColumnDoc("", "'boxer', 'referee' or 'other', the joints3d table's role of the person; "
+                                   "optional: absent where the joints3d table has none (all boxers)")
 _CAMERA = ColumnDoc("", "camera name (dictionary-encoded string)")
 _BOX = {f"box_{c}_px": ColumnDoc("px", f"person box {c} (x0, y0 top-left, x1, y1 bottom-right)")
         for c in ("x0", "y0", "x1", "y1")}
@@ -243,19 +259,20 @@ TABLES: dict[str, TableSpec] = {spec.kind: spec for spec in (
         STAGE_METADATA + ("joint_names", "source_codes"), {"joint_names": list(COCO17)},
         reader="ringcap.triangulate.table:read_joints3d", optional=("role",)),
     TableSpec(
-        "smpl_fit", "SMPL fit", "one bout x camera set", SMPL_FIT_SCHEMA,
+        "smpl_fit", "SMPL fit", "one bout x camera set", SMPL_FIT_SCHEMA.append(ROLE_COLUMN),
         {"frame": _FRAME, "person_id": _PERSON_ID,
          "betas": ColumnDoc("", "shape coefficients of the body model (width = its shape components)"),
          "global_orient": ColumnDoc("rad", f"root {_AXIS_ANGLE}, canonical body frame -> Z-up world"),
          "body_pose": ColumnDoc("rad", f"23 joints x {_AXIS_ANGLE}, relative to the parent (SMPL24 order)"),
          "transl": ColumnDoc("m", "SMPL translation (posed pelvis = rest pelvis + transl)"),
          "joints_smpl24_m": ColumnDoc("m", "posed SMPL24 joints of the body model, 24 x (x, y, z), world frame"),
-         "joints_coco17_m": ColumnDoc("m", "COCO17 keypoints regressed from the posed mesh, 17 x (x, y, z), world")},
+         "joints_coco17_m": ColumnDoc("m", "COCO17 keypoints regressed from the posed mesh, 17 x (x, y, z), world"),
+         "role": _ROLE_FROM_JOINTS3D},
         STAGE_METADATA + ("joint_names", "body_model"), {"joint_names": list(SMPL24)},
-        variable_width=("betas",), reader="ringcap.fit.result:read_smpl_fit"),
+        variable_width=("betas",), reader="ringcap.fit.result:read_smpl_fit", optional=("role",)),
     TableSpec(
         "physics", "physics: simulated states, controls and plausibility", "one bout x camera set",
-        PHYSICS_SCHEMA,
+        PHYSICS_SCHEMA.append(ROLE_COLUMN),
         {"frame": _FRAME, "person_id": _PERSON_ID,
          "qpos": ColumnDoc("m, rad", "MuJoCo qpos: root position (m), root quaternion (w, x, y, z), 63 hinge angles "
                            "(SMPL joints 1..21 x 3, ringcap.physics.humanoid.EULER_ORDER)"),
@@ -271,8 +288,9 @@ TABLES: dict[str, TableSpec] = {spec.kind: spec for spec in (
          "kinematic_penetration_mm": ColumnDoc("mm", "the kinematic fit's overlap with another person (capsules)"),
          "kinematic_floor_penetration_mm": ColumnDoc("mm", "the kinematic fit's depth below the floor (capsules)"),
          "feet_in_contact": ColumnDoc("count", "simulated foot joints (ankles, toes) within 5 cm of the floor"),
-         "kinematic_feet_in_contact": ColumnDoc("count", "the fit's foot joints within 5 cm of the floor")},
-        STAGE_METADATA, {}),
+         "kinematic_feet_in_contact": ColumnDoc("count", "the fit's foot joints within 5 cm of the floor"),
+         "role": _ROLE_FROM_JOINTS3D},
+        STAGE_METADATA, {}, optional=("role",)),
     TableSpec(
         gt.KIND_SMPL, "ground-truth SMPL (synthetic bouts)", "one bout", gt.smpl_schema(16).append(gt.ROLE_FIELD),
         {"frame": _FRAME, "person": _GT_PERSON,

@@ -22,6 +22,15 @@ def read_fit(path: str | os.PathLike[str]) -> SmplSequence:
     return SmplSequence.from_table(pq.read_table(path), where=str(path))
 
 
+def read_fit_roles(path: str | os.PathLike[str]) -> dict[int, str] | None:
+    """{person id: role} from the fit's SMPL table (its optional ``role`` column), None where it has none."""
+    schema = pq.read_schema(path)
+    if "role" not in schema.names:
+        return None
+    table = pq.read_table(path, columns=["person_id", "role"])
+    return {int(p): str(r) for p, r in zip(table["person_id"].to_pylist(), table["role"].to_pylist())}
+
+
 def read_ground_truth_smpl24(directory: str | os.PathLike[str], fit: SmplSequence) -> np.ndarray | None:
     """True SMPL-24 joints (G, T, 24, 3) m of every true person on the fit's frames, in the truth's person order
     (``joints3d.parquet`` of ringcap.synth), or None when the truth lacks one of the fit's frames. The fit's persons

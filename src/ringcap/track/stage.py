@@ -13,6 +13,7 @@ import pyarrow as pa
 from ringcap.detect import Detector, DetectorSettings
 from ringcap.errors import ConfigError, StageError, VideoError
 from ringcap.eval.tracking import tracking_metrics
+from ringcap.io.ground_truth import roles_of
 from ringcap.track.frames import video_frames
 from ringcap.track.gaps import fill_hidden_gaps
 from ringcap.track.identity import IdentitySettings, smooth_identities
@@ -113,6 +114,12 @@ def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStag
 def gt_boxes(gt_keypoints: pa.Table, camera: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A ``gt_keypoints2d`` table -> video frames (R,), person ids (R,), boxes (R, 4) px of one camera (persons
     showing fewer than GT_MIN_MASK_PX pixels get a NaN box: not expected)."""
+    frames, persons, boxes, _ = _gt_rows(gt_keypoints, camera)
+    return frames, persons, boxes
+
+
+def _gt_rows(gt_keypoints: pa.Table, camera: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """As :func:`gt_boxes`, plus each row's role (R,) str ('boxer' where the table has no ``role`` column)."""
     cam = gt_keypoints.column("camera").cast(pa.string()).to_numpy(zero_copy_only=False).astype(str)
     sel = np.nonzero(cam == camera)[0]
     if len(sel) == 0:
@@ -121,25 +128,32 @@ def gt_boxes(gt_keypoints: pa.Table, camera: str) -> tuple[np.ndarray, np.ndarra
     box = np.stack([t.column(c).to_numpy(zero_copy_only=False) for c in
                     ("box_x0_px", "box_y0_px", "box_x1_px", "box_y1_px")], axis=1).astype(np.float64)
     box[t.column("mask_area_px").to_numpy() < GT_MIN_MASK_PX] = np.nan
-    return t.column("frame").to_numpy().astype(np.int64), t.column("person").to_numpy().astype(np.int64), box
+    return (t.column("frame").to_numpy().astype(np.int64), t.column("person").to_numpy().astype(np.int64), box,
+            roles_of(t))
 
 
 def track_metrics(tracks: Tracks, gt_keypoints: pa.Table | None, fps: float, n_frames: int) -> dict[str, Any]:
     """QA metrics of one camera's tracks: ``idf1``, ``id_switches_per_min``, ``mota``, ``recall``, ``precision``
-    against the truth (IoU >= 0.5) when given; always ``n_tracks`` and ``detections_per_frame``."""
+    against the truth (IoU >= 0.5) when given, with ``per_role`` (``idf1, idp, idr, recall, id_switches`` of each
+    role in the truth: 'boxer', 'referee') and ``role_confusion_frac`` (see
+    :func:`ringcap.eval.tracking.role_metrics`); always ``n_tracks`` and ``detections_per_frame``. The truth should
+    hold the persons the tracker is meant to follow (the ones in the ring)."""
     out: dict[str, Any] = {"n_tracks": int(len(np.unique(tracks.track_id))),
                            "detections_per_frame": len(tracks) / max(n_frames, 1)}
     if gt_keypoints is None:
         return out
-    gf, gi, gb = gt_boxes(gt_keypoints, tracks.camera)
-    m = tracking_metrics(gf, gi, gb, tracks.frame, tracks.track_id, tracks.box, 0.5, fps=fps, num_frames=n_frames)
-    out.update({k: m[k] for k in ("idf1", "id_switches_per_min", "id_switches", "mota", "recall", "precision")})
+    gf, gi, gb, roles = _gt_rows(gt_keypoints, tracks.camera)
+    m = tracking_metrics(gf, gi, gb, tracks.frame, tracks.track_id, tracks.box, 0.5, fps=fps, num_frames=n_frames,
+                         gt_roles=roles)
+    out.update({k: m[k] for k in ("idf1", "id_switches_per_min", "id_switches", "mota", "recall", "precision",
+                                  "role_confusion_frac", "per_role")})
     return out
 
 
 def summarize_camera_metrics(per_camera: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """Per-camera metric dicts -> one camera set's summary: the mean of each numeric key over cameras (NaN-aware),
-    ``KEY_worst`` (minimum for scores, maximum for ``*_per_min`` and ``id_switches``) and ``per_camera``."""
+    ``KEY_worst`` (minimum for scores, maximum for ``*_per_min``, ``id_switches`` and ``role_confusion_frac``),
+    ``per_role`` (the same per role, over the cameras whose truth has it) and ``per_camera``."""
     keys = sorted({k for m in per_camera.values() for k, v in m.items() if isinstance(v, (int, float))})
     out: dict[str, Any] = {}
     for key in keys:
@@ -147,7 +161,12 @@ def summarize_camera_metrics(per_camera: dict[str, dict[str, Any]]) -> dict[str,
         finite = values[np.isfinite(values)]
         out[key] = float(finite.mean()) if len(finite) else float("nan")
         if len(finite):
-            worse_is_higher = key.endswith("_per_min") or key == "id_switches"
+            worse_is_higher = key.endswith("_per_min") or key in ("id_switches", "role_confusion_frac")
             out[f"{key}_worst"] = float(finite.max() if worse_is_higher else finite.min())
+    roles = sorted({r for m in per_camera.values() for r in m.get("per_role", {})})
+    if roles:  # each role's metrics summarised alike over the cameras that saw it
+        out["per_role"] = {r: {k: v for k, v in summarize_camera_metrics(
+            {c: m["per_role"][r] for c, m in per_camera.items() if r in m.get("per_role", {})}).items()
+            if k != "per_camera"} for r in roles}
     out["per_camera"] = per_camera
     return out

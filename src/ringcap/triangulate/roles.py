@@ -9,7 +9,8 @@ this module names their roles from behaviour, which holds in any calibration's w
 * the referee circles the pair at a distance and watches them, but the boxers do not face him: among the rest, the
   ``referees`` persons seen in most frames are referees (the association already dropped those outside the ring
   when it kept the best-supported ``n_in_ring`` tracks);
-* anyone left is ``other``.
+* anyone left is ``other``; those standing outside the ring are then dropped (:mod:`ringcap.triangulate.ring`),
+  which matters where ``association.n_persons`` keeps more persons than the ring holds.
 
 The vertical comes from the people themselves (their mean pelvis-to-shoulders direction), not from the world's z.
 """
@@ -60,12 +61,15 @@ class RoleAssignment:
         return out
 
 
-def assign_roles(points: np.ndarray, n_boxers: int, n_referees: int) -> RoleAssignment:
+def assign_roles(points: np.ndarray, n_boxers: int, n_referees: int,
+                 outside: np.ndarray | None = None) -> RoleAssignment:
     """points (T, P, 17, 3) m COCO17 joints (NaN missing) -> each person's role.
 
     With ``P <= n_boxers`` everyone is a boxer. Otherwise the boxers are the ``n_boxers`` persons with the lowest
     mean pair score (median pelvis distance less :data:`FACING_WEIGHT_M` x mutual facing), the referees the next
-    ``n_referees`` by frames present, the rest :data:`OTHER`.
+    ``n_referees`` by frames present, those inside the ring first where ``outside`` (P,) bool says who stands
+    outside it (:mod:`ringcap.triangulate.ring`: an association that keeps more persons than the ring holds must
+    not make a spectator the referee), the rest :data:`OTHER`.
     """
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 4 or points.shape[2:] != (len(COCO17), 3):
@@ -107,7 +111,10 @@ def assign_roles(points: np.ndarray, n_boxers: int, n_referees: int) -> RoleAssi
         boxers = min(combinations(range(n_persons), n_boxers),
                      key=lambda group: (np.mean([score[a, b] for a, b in combinations(group, 2)]),
                                         -sum(frames[list(group)])))
-    rest = sorted((p for p in range(n_persons) if p not in boxers), key=lambda p: (-frames[p], p))
+    beyond = np.zeros(n_persons, bool) if outside is None else np.asarray(outside, bool)
+    if beyond.shape != (n_persons,):
+        raise ValueError(f"outside must be ({n_persons},) bool, got {beyond.shape}")
+    rest = sorted((p for p in range(n_persons) if p not in boxers), key=lambda p: (bool(beyond[p]), -frames[p], p))
     roles = [OTHER] * n_persons
     for p in boxers:
         roles[p] = BOXER
@@ -116,9 +123,10 @@ def assign_roles(points: np.ndarray, n_boxers: int, n_referees: int) -> RoleAssi
     return RoleAssignment(tuple(roles), distance, facing, frames)
 
 
-def with_roles(joints: Joints3D, n_boxers: int, n_referees: int) -> tuple[Joints3D, RoleAssignment]:
+def with_roles(joints: Joints3D, n_boxers: int, n_referees: int,
+               outside: np.ndarray | None = None) -> tuple[Joints3D, RoleAssignment]:
     """The triangulation with each person's role (:func:`assign_roles` on its joints) -> (joints, assignment)."""
-    assignment = assign_roles(joints.points, n_boxers, n_referees)
+    assignment = assign_roles(joints.points, n_boxers, n_referees, outside)
     return replace(joints, role=assignment.roles), assignment
 
 
