@@ -97,6 +97,14 @@ properties:
           default: 0
           description: People standing or slowly walking on the hall floor 0.85-1.4 m outside the ropes (ground
             truth role 'other'), count.
+        repertoire:
+          type: string
+          enum: [boxing, general]
+          default: boxing
+          description: The two people's motion. boxing (the default) = the boxing generator; general = standing,
+            walking, turning, bending, reaching, squatting, arms overhead, sitting-like poses and idling
+            (ringcap.synth.general) where the boxers would stand, 1.6x further apart, feet on the floor. Opt-in;
+            for judging the fit and its pose priors outside the boxing repertoire.
   ingest:
     type: object
     default: {}

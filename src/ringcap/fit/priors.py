@@ -35,8 +35,11 @@ from torch.nn import functional as F
 from ringcap.errors import ConfigError
 
 ASSETS = Path(__file__).resolve().parent / "assets"
-DEFAULT_GMM = ASSETS / "ringcap_gmm_boxing.npz"
-DEFAULT_VPOSER = ASSETS / "ringcap_vposer_boxing.pt"
+# The shipped priors' training motion: "boxing" (the synthetic boxing repertoire) or "mixed" (boxing and general
+# motion, ringcap.synth.general; priors_mixed.build.json). The default is this one line.
+DEFAULT_REPERTOIRE = "boxing"
+DEFAULT_GMM = ASSETS / f"ringcap_gmm_{DEFAULT_REPERTOIRE}.npz"
+DEFAULT_VPOSER = ASSETS / f"ringcap_vposer_{DEFAULT_REPERTOIRE}.pt"
 VPOSER_JOINTS = 21
 _CHECKPOINT_PREFIX = "vp_model."
 

@@ -85,8 +85,10 @@ class FitSettings:
 
     body_model_path: None for the shipped ringcap model, else an official SMPL file or directory.
     gender: ``neutral``, ``male`` or ``female`` (official SMPL files only).
-    gmm_path / vposer_path: None for the priors shipped in ``ringcap/fit/assets`` (trained on the synthetic boxing
-        repertoire), else SMPLify's ``gmm_08.pkl`` / a VPoser v2 checkpoint (``.ckpt`` or state-dict ``.pt``).
+    gmm_path / vposer_path: None for the priors shipped in ``ringcap/fit/assets`` (those of
+        ``ringcap.fit.priors.DEFAULT_REPERTOIRE``: trained on the synthetic boxing repertoire, or on boxing and
+        general motion, ``ringcap_*_mixed``), else SMPLify's ``gmm_08.pkl`` / a VPoser v2 checkpoint (``.ckpt`` or
+        state-dict ``.pt``), or a shipped file by path (e.g. ``ringcap_gmm_mixed.npz``).
     num_betas: shape coefficients fitted (the first of the model's).
     weights: w1..w6 (:class:`LossWeights`).
     stages: the LBFGS schedule, run in order, each a :class:`FitStage` (as mappings in the config).

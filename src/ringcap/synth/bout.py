@@ -30,6 +30,7 @@ from ringcap.io.calibration import write_calibration
 from ringcap.synth import kinematics as kin
 from ringcap.synth.bodies import make_boxers, make_people
 from ringcap.synth.crowd import MAX_OUTSIDE, outside_motion
+from ringcap.synth.general import general_bout_motion
 from ringcap.synth.motion import BoutMotion, BoxerMotion, generate_motion
 from ringcap.synth.referee import referee_motion
 from ringcap.synth.render import RingRenderer, Views
@@ -39,13 +40,16 @@ from ringcap.synth.scene import HALL_FLOOR_Z_M, RING_HALF_M
 DEPTH_TOLERANCE_M = 0.03  # a keypoint this close behind the rendered surface still counts as in front
 SELF_OCCLUSION_M = 0.20  # own body this far in front of a keypoint hides it (keypoints sit ~0.1 m inside the skin)
 PEOPLE_STREAM = 20  # the referee's and outside people's random stream: default_rng([seed, PEOPLE_STREAM])
-OPT_IN_DEFAULTS = {"referee": False, "n_outside": 0}  # settings left out of bout.json when at these values
+# settings left out of bout.json when at these values
+OPT_IN_DEFAULTS = {"referee": False, "n_outside": 0, "repertoire": "boxing"}
 
 
 @dataclass(frozen=True)
 class SynthSettings:
     """What to synthesize. ``frame_offsets`` (one per camera, bout frames, >= 0) or None for synchronized
-    videos; ``referee``: a referee in the ring; ``n_outside``: people standing or walking outside the ropes."""
+    videos; ``referee``: a referee in the ring; ``n_outside``: people standing or walking outside the ropes;
+    ``repertoire``: ``boxing`` or ``general`` (the two people stand, walk, bend, squat, ... instead of boxing:
+    :func:`ringcap.synth.general.general_bout_motion`)."""
 
     bout_id: str
     seed: int
@@ -59,6 +63,7 @@ class SynthSettings:
     n_boxers: int = 2
     referee: bool = False
     n_outside: int = 0
+    repertoire: str = "boxing"
 
     def validate(self) -> None:
         where = f"synth bout {self.bout_id!r}"
@@ -72,6 +77,8 @@ class SynthSettings:
             raise ConfigError(f"{where}: referee must be true or false, got {self.referee!r}")
         if not 0 <= self.n_outside <= MAX_OUTSIDE:
             raise ConfigError(f"{where}: n_outside must be 0..{MAX_OUTSIDE}, got {self.n_outside}")
+        if self.repertoire not in ("boxing", "general"):
+            raise ConfigError(f"{where}: repertoire must be 'boxing' or 'general', got {self.repertoire!r}")
         if self.frame_offsets is not None:
             if len(self.frame_offsets) != self.n_cameras:
                 raise ConfigError(f"{where}: {len(self.frame_offsets)} frame_offsets for {self.n_cameras} cameras")
@@ -183,7 +190,8 @@ def synthesize_bout(settings: SynthSettings, out_dir: Path, body: BodyModelData 
     data = body if body is not None else load_body_model()
     rng = np.random.default_rng(settings.seed)
     shapes, looks = make_boxers(data, settings.n_boxers, rng)
-    motion = generate_motion(shapes, settings.seconds, settings.fps, settings.seed)
+    motion = (general_bout_motion if settings.repertoire == "general" else generate_motion)(
+        shapes, settings.seconds, settings.fps, settings.seed)
     others, other_looks, roles = _other_people(data, motion, settings)
     people, looks = motion.boxers + others, looks + other_looks
     rig = ring_rig(settings.n_cameras, settings.width, settings.height, settings.seed, settings.distortion)

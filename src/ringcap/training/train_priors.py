@@ -1,10 +1,12 @@
-"""Train the shipped pose priors on ringcap's own motion library (the synthetic boxing repertoire).
+"""Train the shipped pose priors on ringcap's own motion library (synthetic boxing and general motion).
 
 ``python -m ringcap.training.train_priors --out src/ringcap/fit/assets/`` samples body poses from many seeded
 synthetic bouts (:func:`ringcap.synth.motion.generate_motion`), fits a full-covariance Gaussian mixture by EM
 (numpy) and a small VPoser v2 (same layout as V02_05, fewer neurons) with Adam, and writes
-``ringcap_gmm_boxing.npz``, ``ringcap_vposer_boxing.pt`` and ``priors.build.json`` (what was run, on what data,
-the figures reached); ``assets/PROVENANCE.md`` explains them.
+``ringcap_gmm_{repertoire}.npz``, ``ringcap_vposer_{repertoire}.pt`` and ``priors.build.json`` (boxing) or
+``priors_{repertoire}.build.json`` (what was run, on what data, the figures reached); ``assets/PROVENANCE.md``
+explains them. ``--repertoire``: ``boxing`` (the boxing generator only), ``general`` (standing, walking, bending,
+squatting, sitting, ... from :mod:`ringcap.synth.general`) or ``mixed`` (both, as many general poses as boxing ones).
 """
 
 from __future__ import annotations
@@ -25,7 +27,10 @@ from scipy.special import logsumexp
 from ringcap.body import axis_angle_to_matrix, load_body_model
 from ringcap.fit.priors import VPOSER_JOINTS, GaussianMixturePrior, VPoser, load_gmm, load_vposer, save_gmm
 from ringcap.synth.bodies import make_boxers
+from ringcap.synth.general import general_body_poses
 from ringcap.synth.motion import generate_motion
+
+REPERTOIRES = ("boxing", "general", "mixed")
 
 log = logging.getLogger("ringcap.training.train_priors")
 
@@ -40,6 +45,25 @@ def sample_poses(n_bouts: int, seconds: float, fps: float, stride: int, seed: in
         motion = generate_motion(shapes, seconds, fps, bout_seed)
         poses.extend(boxer.body_pose[::stride] for boxer in motion.boxers)
     return np.concatenate(poses).astype(np.float64)
+
+
+def sample_general_poses(n_bouts: int, seconds: float, fps: float, stride: int, seed: int) -> np.ndarray:
+    """Body poses (N, 23, 3) rad of general motion, two people per seeded sequence, every ``stride``-th frame."""
+    poses = [p[::stride] for b in range(n_bouts) for p in general_body_poses(seconds, fps, seed + b, n_people=2)]
+    return np.concatenate(poses).astype(np.float64)
+
+
+def sample_repertoire(repertoire: str, n_bouts: int, seconds: float, fps: float, stride: int, seed: int
+                      ) -> np.ndarray:
+    """Training poses (N, 23, 3) rad of ``repertoire`` (see :data:`REPERTOIRES`); mixed = boxing then general."""
+    if repertoire not in REPERTOIRES:
+        raise ValueError(f"repertoire must be one of {REPERTOIRES}, got {repertoire!r}")
+    parts = []
+    if repertoire in ("boxing", "mixed"):
+        parts.append(sample_poses(n_bouts, seconds, fps, stride, seed))
+    if repertoire in ("general", "mixed"):
+        parts.append(sample_general_poses(n_bouts, seconds, fps, stride, seed))
+    return np.concatenate(parts)
 
 
 def fit_gmm(x: np.ndarray, n_components: int, min_variance: float, iterations: int, seed: int
@@ -128,13 +152,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--latent", type=int, default=32, help="VPoser latent size (V02_05: 32)")
     parser.add_argument("--epochs", type=int, default=30, help="VPoser training epochs")
     parser.add_argument("--kl-weight", type=float, default=5e-3, help="VPoser KL weight")
+    parser.add_argument("--repertoire", choices=REPERTOIRES, default="boxing",
+                        help="training motion: boxing, general or mixed (both)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     torch.set_num_threads(max(1, min(2, torch.get_num_threads())))
     args.out.mkdir(parents=True, exist_ok=True)
 
     t0 = time.time()
-    poses = sample_poses(args.bouts, args.seconds, 30.0, args.stride, args.seed)
+    poses = sample_repertoire(args.repertoire, args.bouts, args.seconds, 30.0, args.stride, args.seed)
     log.info("sampled %d poses in %.1f s", len(poses), time.time() - t0)
     rng = np.random.default_rng(args.seed)
     order = rng.permutation(len(poses))
@@ -143,7 +169,7 @@ def main(argv: list[str] | None = None) -> None:
     t1 = time.time()
     flat = poses.reshape(len(poses), -1)
     means, covars, weights, train_ll = fit_gmm(flat[train], args.components, args.min_variance, 200, args.seed)
-    gmm_path = args.out / "ringcap_gmm_boxing.npz"
+    gmm_path = args.out / f"ringcap_gmm_{args.repertoire}.npz"
     save_gmm(GaussianMixturePrior(means, covars, weights), gmm_path)
     gmm = load_gmm(gmm_path)
     with torch.no_grad():
@@ -153,7 +179,7 @@ def main(argv: list[str] | None = None) -> None:
     t2 = time.time()
     body21 = poses[:, :VPOSER_JOINTS]
     vposer, stats = train_vposer(body21[train], args.hidden, args.latent, args.epochs, args.kl_weight, args.seed)
-    vposer_path = args.out / "ringcap_vposer_boxing.pt"
+    vposer_path = args.out / f"ringcap_vposer_{args.repertoire}.pt"
     torch.save({f"vp_model.{k}": v for k, v in vposer.state_dict().items()}, vposer_path)
     check = load_vposer(vposer_path)
     with torch.no_grad():
@@ -174,8 +200,9 @@ def main(argv: list[str] | None = None) -> None:
         "seconds": round(time.time() - t0, 1), "torch": torch.__version__, "numpy": np.__version__,
         "python": platform.python_version(),
     }
-    (args.out / "priors.build.json").write_text(json.dumps(record, indent=1), encoding="utf-8")
-    log.info("wrote %s, %s and priors.build.json to %s", gmm_path.name, vposer_path.name, args.out)
+    record_name = "priors.build.json" if args.repertoire == "boxing" else f"priors_{args.repertoire}.build.json"
+    (args.out / record_name).write_text(json.dumps(record, indent=1), encoding="utf-8")
+    log.info("wrote %s, %s and %s to %s", gmm_path.name, vposer_path.name, record_name, args.out)
 
 
 if __name__ == "__main__":
