@@ -15,6 +15,7 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
+import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
@@ -190,3 +191,55 @@ def export_onnx(model: nn.Module, example: torch.Tensor, path: str | Path, outpu
         warnings.simplefilter("ignore")  # the TorchScript exporter's deprecation notice
         torch.onnx.export(model, (example,), str(path), input_names=["input"], output_names=[output_name],
                           dynamic_axes=axes, opset_version=17, dynamo=False)
+
+
+def load_onnx_weights(net: nn.Module, path: str | Path) -> nn.Module:
+    """Load a shipped ONNX export's initializers into ``net`` (the torch net it was exported from) -> ``net``.
+
+    The TorchScript exporter folds each eval-mode BatchNorm into the convolution before it: those convolutions'
+    weights come as unnamed initializers (``onnx::Conv_N``) in execution order, the others (convolutions with a
+    bias and no BatchNorm) under their torch names. A folded convolution gets the folded kernel, its BatchNorm
+    becomes the identity plus the folded bias (mean 0, variance 1 - eps, scale 1), so the eval-mode net reproduces
+    the ONNX graph. Train such a net with its BatchNorms frozen (:func:`freeze_batchnorm`): batch statistics would
+    renormalise the folded activations.
+    """
+    import onnx
+    from onnx import numpy_helper
+
+    graph = onnx.load(str(path)).graph
+    init = {t.name: numpy_helper.to_array(t) for t in graph.initializer}
+    folded = [(node.input[1], node.input[2] if len(node.input) > 2 else None) for node in graph.node
+              if node.op_type == "Conv" and node.input[1] not in net.state_dict()
+              and not node.input[1].startswith("net.")]
+    modules = list(net.modules())
+    pairs: list[tuple[nn.Conv2d, nn.BatchNorm2d]] = [
+        (m, n) for m, n in zip(modules[:-1], modules[1:]) if isinstance(m, nn.Conv2d) and isinstance(n, nn.BatchNorm2d)]
+    if len(pairs) != len(folded):
+        raise ValueError(f"{path}: {len(folded)} folded convolutions in the graph, the net has {len(pairs)}")
+    state = net.state_dict()
+    with torch.no_grad():
+        for name, value in init.items():  # named: convolutions without BatchNorm (prefix "net." of the wrapper)
+            key = name.removeprefix("net.")
+            if key in state:
+                if tuple(state[key].shape) != value.shape:
+                    raise ValueError(f"{path}: {name} has shape {value.shape}, the net {tuple(state[key].shape)}")
+                state[key].copy_(torch.from_numpy(value.copy()))
+        for (conv, bn), (w_name, b_name) in zip(pairs, folded):
+            weight = init[w_name]
+            if tuple(conv.weight.shape) != weight.shape:
+                raise ValueError(f"{path}: {w_name} has shape {weight.shape}, the net {tuple(conv.weight.shape)}")
+            conv.weight.copy_(torch.from_numpy(weight.copy()))
+            bias = init[b_name] if b_name is not None else np.zeros(weight.shape[0], np.float32)
+            bn.weight.fill_(1.0)
+            bn.bias.copy_(torch.from_numpy(bias.copy()))
+            bn.reset_running_stats()  # mean 0, variance 1
+            bn.running_var.fill_(1.0 - bn.eps)  # type: ignore[union-attr]  # so that sqrt(var + eps) = 1
+    return net
+
+
+def freeze_batchnorm(net: nn.Module) -> nn.Module:
+    """Put every BatchNorm of ``net`` in eval mode (running statistics kept, affine parameters still trained)."""
+    for m in net.modules():
+        if isinstance(m, nn.BatchNorm2d):
+            m.eval()
+    return net

@@ -8,6 +8,12 @@ The shipped model: 24 bouts made by ``ringcap synth --out DIR/sN --bout-id sN --
 other drawn 3x as often);
 its ``.train.json`` records the bouts' settings, the data and the training.
 
+The next version (see ``PROVENANCE.md``) is a fine-tune of that model (``--init`` the shipped ``.onnx``: its folded
+weights load into :class:`TinyDetector` with frozen BatchNorms) on bouts with a referee and people outside the ring
+beside boxer-only ones, with ``--randomise`` (:mod:`ringcap.training.randomise`: background replacement outside the
+person masks, person colours, colour jitter, blur, sensor noise, JPEG, portrait and landscape windows) and
+``--max-minutes`` (the one-cycle schedule runs on the elapsed share of the budget when that is larger).
+
 CenterNet-style targets at stride 8: a Gaussian objectness peak at each box centre (focal loss), and in the 3x3
 cells around it the YOLOX regression (centre offset from the cell in cells, log width and height in cells, L1).
 Augmentation: horizontal flip, scale 0.75-1.3 with shift (pad 114), brightness/contrast. The export wraps the net
@@ -17,6 +23,7 @@ in :class:`ringcap.training.nets.YoloxContract`: output (1, N, 6), raw YOLOX lay
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import glob
 import json
 import logging
@@ -32,7 +39,9 @@ from ringcap.detect.detector import PAD_VALUE
 from ringcap.eval.tracking import box_iou
 from ringcap.models import SHIPPED_MODELS
 from ringcap.training.data import DetectorSamples, detector_samples
-from ringcap.training.nets import TinyDetector, YoloxContract, export_onnx
+from ringcap.training.nets import TinyDetector, YoloxContract, export_onnx, freeze_batchnorm, load_onnx_weights
+from ringcap.training.randomise import RandomiseSettings, randomise_frame
+from ringcap.training.train_pose import one_cycle_lr
 
 log = logging.getLogger("ringcap.training.train_detector")
 INPUT_HW = (256, 320)  # default network input (h, w) px; --input-hw overrides
@@ -40,19 +49,24 @@ STRIDE = 8
 OVERLAP_IOU = 0.3  # boxes overlapping this much: one boxer partly hidden behind the other
 
 
-def augment(samples: DetectorSamples, idx: np.ndarray, rng: np.random.Generator
-            ) -> tuple[np.ndarray, list[np.ndarray]]:
+def augment(samples: DetectorSamples, idx: np.ndarray, rng: np.random.Generator,
+            randomise: RandomiseSettings | None = None) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Images ``idx`` -> (B, H, W, 3) uint8 and their boxes, through ``randomise`` (domain randomisation, see
+    :func:`ringcap.training.randomise.randomise_frame`) when given, then flip, scale, shift, brightness."""
     H, W = samples.images.shape[1:3]
     images = np.empty((len(idx), H, W, 3), np.uint8)
     boxes = []
     for n, i in enumerate(idx):
+        source, b = samples.images[i], samples.boxes[i].astype(np.float64)
+        if randomise is not None:
+            source, rb = randomise_frame(source, samples.person_masks(i), b, (H, W), rng, randomise)
+            b = rb.astype(np.float64)
         s = rng.uniform(0.75, 1.3)
         A = np.array([[s, 0, rng.uniform(-0.2, 0.2) * W + (1 - s) * W / 2],
                       [0, s, rng.uniform(-0.15, 0.15) * H + (1 - s) * H / 2]])
-        b = samples.boxes[i].astype(np.float64)
         if rng.random() < 0.5:
             A = np.array([[-1, 0, W], [0, 1, 0]], np.float64) @ np.vstack([A, [0, 0, 1]])
-        img = cv2.warpAffine(samples.images[i], A, (W, H), borderValue=(PAD_VALUE,) * 3)
+        img = cv2.warpAffine(source, A, (W, H), borderValue=(PAD_VALUE,) * 3)
         images[n] = np.clip(img.astype(np.float32) * rng.uniform(0.75, 1.25) + rng.uniform(-20, 20), 0, 255)
         corners = np.stack([b[:, [0, 1]], b[:, [2, 3]]], axis=1) @ A[:, :2].T + A[:, 2]
         bb = np.concatenate([corners.min(axis=1), corners.max(axis=1)], axis=1)
@@ -109,25 +123,49 @@ def overlap_weights(boxes: list[np.ndarray], weight: float, min_iou: float = OVE
     return w / w.sum()
 
 
+def load_init(init: Path, freeze_bn: bool = False) -> tuple[TinyDetector, bool]:
+    """Starting weights -> (net, BatchNorms frozen): a ``.pt`` state dict a run saved (``freeze_bn``: one saved by
+    a fine-tune of an ``.onnx``, whose BatchNorms are folded), or an exported ``.onnx`` (folded BatchNorms, see
+    :func:`ringcap.training.nets.load_onnx_weights`)."""
+    net = TinyDetector()
+    if init.suffix == ".onnx":
+        load_onnx_weights(net, init)
+        return net, True
+    net.load_state_dict(torch.load(init, map_location="cpu"))
+    return net, freeze_bn
+
+
 def train(samples: DetectorSamples, epochs: int, batch: int, lr: float, seed: int,
-          init: Path | None = None, overlap_weight: float = 1.0) -> TinyDetector:
+          init: Path | None = None, overlap_weight: float = 1.0, randomise: RandomiseSettings | None = None,
+          max_seconds: float | None = None, freeze_bn: bool = False) -> tuple[TinyDetector, int]:
+    """-> (net in eval mode, steps taken). ``max_seconds``: the one-cycle schedule runs on
+    max(step share, time share) and ends when either is spent."""
     rng = np.random.default_rng(seed)
     draw = overlap_weights(samples.boxes, overlap_weight)
     torch.manual_seed(seed)
-    net = TinyDetector()
-    if init is not None:
-        net.load_state_dict(torch.load(init, map_location="cpu"))
+    net, frozen_bn = load_init(init, freeze_bn) if init is not None else (TinyDetector(), False)
     opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=1e-4)
     steps_per_epoch = len(samples.images) // batch
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, lr, total_steps=epochs * steps_per_epoch, pct_start=0.15)
+    total_steps = epochs * steps_per_epoch
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, lr, total_steps=total_steps, pct_start=0.15) \
+        if max_seconds is None else None
     net.train()
+    if frozen_bn:
+        freeze_batchnorm(net)
     start = time.time()
+    taken = 0
     for epoch in range(epochs):
         order = rng.choice(len(samples.images), len(samples.images), p=draw) if overlap_weight != 1.0 \
             else rng.permutation(len(samples.images))
         total = 0.0
         for step in range(steps_per_epoch):
-            images, boxes = augment(samples, order[step * batch:(step + 1) * batch], rng)
+            if sched is None:
+                progress = max(taken / total_steps, (time.time() - start) / max_seconds)  # type: ignore[operator]
+                if progress >= 1.0:
+                    break
+                for group in opt.param_groups:
+                    group["lr"] = one_cycle_lr(progress, lr)
+            images, boxes = augment(samples, order[step * batch:(step + 1) * batch], rng, randomise)
             heat, reg, wt = (torch.from_numpy(a) for a in targets(boxes, samples.images.shape[1:3]))
             out = net(torch.from_numpy(images).permute(0, 3, 1, 2).float())
             l_reg = (F.l1_loss(out[:, :4], reg, reduction="none") * wt).sum() / wt.sum().clamp(min=1.0)
@@ -135,11 +173,17 @@ def train(samples: DetectorSamples, epochs: int, batch: int, lr: float, seed: in
             opt.zero_grad()
             loss.backward()
             opt.step()
-            sched.step()
+            if sched is not None:
+                sched.step()
             total += loss.item()
+            taken += 1
+            if taken % 50 == 0:
+                log.info("step %d loss %.4f (%.0f s)", taken, loss.item(), time.time() - start)
         log.info("epoch %d/%d loss %.4f (%.0f s)", epoch + 1, epochs, total / max(steps_per_epoch, 1),
                  time.time() - start)
-    return net.eval()
+        if max_seconds is not None and time.time() - start >= max_seconds:
+            break
+    return net.eval(), taken
 
 
 def bout_settings(bouts: list[Path]) -> dict[str, dict]:
@@ -164,7 +208,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--overlap-weight", type=float, default=1.0,
                         help="draw images where two persons overlap (IoU > 0.3) this many times as often")
-    parser.add_argument("--init", type=Path, help="start from these weights (a .pt state dict a run saved)")
+    parser.add_argument("--init", type=Path,
+                        help="start from these weights (a .pt state dict a run saved, or an exported .onnx)")
+    parser.add_argument("--randomise", action="store_true",
+                        help="domain randomisation (ringcap.training.randomise) on every drawn image")
+    parser.add_argument("--max-minutes", type=float, help="end the schedule early after this much training")
+    parser.add_argument("--freeze-bn", action="store_true",
+                        help="keep BatchNorms frozen (an --init .pt from a fine-tune of an .onnx: folded BatchNorms)")
+    parser.add_argument("--recipe", default="", help="free text recorded in the .train.json (how bouts were made)")
     parser.add_argument("--input-hw", type=int, nargs=2, default=INPUT_HW, metavar=("H", "W"),
                         help="network input, px (multiples of 32)")
     args = parser.parse_args(argv)
@@ -175,10 +226,12 @@ def main(argv: list[str] | None = None) -> None:
     input_hw = tuple(args.input_hw)
     if input_hw[0] % 32 or input_hw[1] % 32:
         parser.error(f"--input-hw must be multiples of 32, got {input_hw}")
-    samples = detector_samples(bouts, input_hw, args.every)
+    samples = detector_samples(bouts, input_hw, args.every, with_masks=args.randomise)
     log.info("%d images from %d bouts", len(samples.images), len(bouts))
     start = time.time()
-    net = train(samples, args.epochs, args.batch, args.lr, args.seed, args.init, args.overlap_weight)
+    randomise = RandomiseSettings() if args.randomise else None
+    net, steps = train(samples, args.epochs, args.batch, args.lr, args.seed, args.init, args.overlap_weight,
+                       randomise, args.max_minutes * 60 if args.max_minutes else None, args.freeze_bn)
     torch.save(net.state_dict(), args.out.with_suffix(".pt"))
     seconds = time.time() - start
     export_onnx(YoloxContract(net), torch.zeros(1, 3, *input_hw), args.out, "output", dynamic_batch=False)
@@ -186,6 +239,11 @@ def main(argv: list[str] | None = None) -> None:
             "epochs": args.epochs,
             "batch": args.batch, "lr": args.lr, "seed": args.seed, "init": str(args.init) if args.init else None,
             "overlap_weight": args.overlap_weight,
+            "freeze_bn": args.freeze_bn or bool(args.init and args.init.suffix == ".onnx"), "steps": steps,
+            "max_minutes": args.max_minutes,
+            "randomise": dataclasses.asdict(randomise) if randomise else None,
+            "targets": "every rendered person (boxers, referee, people outside the ring) with >= 150 mask px",
+            "recipe": args.recipe or None,
             "train_seconds": round(seconds),
             "input_hw": list(input_hw), "strides": [STRIDE], "torch": torch.__version__}
     args.out.with_suffix(".train.json").write_text(json.dumps(info, indent=1))

@@ -9,11 +9,18 @@ image but occluded, 0 outside. AdamW with a one-cycle schedule over ``--steps`` 
 schedule, after ``--max-minutes``); CPU, two threads. With ``--eval-bouts`` the exported model is scored through the
 stage's own path (:func:`ringcap.pose2d.pose_camera` on the true boxes) and the PCK figures are written to the
 ``.train.json`` provenance file beside the model.
+
+The next version (see ``PROVENANCE.md``) fine-tunes the shipped model (``--init`` its ``.onnx``: folded weights,
+frozen BatchNorms) with ``--randomise``: crops from imperfect boxes (wider shift and zoom: the detector's boxes on
+real footage are not the mask boxes), per-crop colour shifts and the camera effects of
+:mod:`ringcap.training.randomise` (colour, blur, sensor noise, JPEG). The crops now include every rendered person
+(referee and people outside the ring too).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import glob
 import json
 import logging
@@ -29,7 +36,9 @@ from ringcap.joints import COCO17_FLIP
 from ringcap.models import SHIPPED_MODELS
 from ringcap.pose2d.crop import normalize_crops
 from ringcap.training.data import STORE_PADDING, PoseSamples, pose_samples
-from ringcap.training.nets import STRIDE8_TARGET_SHIFT, PoseContract, TinyPose, export_onnx
+from ringcap.training.nets import (STRIDE8_TARGET_SHIFT, PoseContract, TinyPose, export_onnx, freeze_batchnorm,
+                                   load_onnx_weights)
+from ringcap.training.randomise import RandomiseSettings, camera_effects, jitter_colour
 
 log = logging.getLogger("ringcap.training.train_pose")
 INPUT_HW = (256, 192)
@@ -38,17 +47,21 @@ SIGMA = 1.0  # at 32x24 (2 px at 64x48, mmpose's default)
 PADDING = 1.25
 
 
-def augment(samples: PoseSamples, idx: np.ndarray, rng: np.random.Generator
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Random affine re-crops of stored crops -> crops (B, H, W, 3) uint8, xy (B, 17, 2) crop px, weights (B, 17)."""
+def augment(samples: PoseSamples, idx: np.ndarray, rng: np.random.Generator,
+            randomise: RandomiseSettings | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Random affine re-crops of stored crops -> crops (B, H, W, 3) uint8, xy (B, 17, 2) crop px, weights (B, 17).
+
+    ``randomise``: boxes further off (shift up to 12 % of the crop, zoom 0.7-1.35: a detector's box, not the mask
+    box), then colour jitter and the camera effects of :func:`ringcap.training.randomise.camera_effects`."""
     H, W = INPUT_HW
     crops = np.empty((len(idx), H, W, 3), np.uint8)
     xys = np.empty((len(idx), 17, 2), np.float32)
     weights = np.empty((len(idx), 17), np.float32)
+    zoom_range, shift_range = ((0.7, 1.35), 0.12) if randomise is not None else ((0.8, 1.25), 0.06)
     for n, i in enumerate(idx):
-        zoom = STORE_PADDING / PADDING * rng.uniform(0.8, 1.25)
+        zoom = STORE_PADDING / PADDING * rng.uniform(*zoom_range)
         angle = rng.uniform(-25, 25) if rng.random() < 0.6 else 0.0
-        shift = rng.uniform(-0.06, 0.06, 2) * (W, H)
+        shift = rng.uniform(-shift_range, shift_range, 2) * (W, H)
         A = np.asarray(cv2.getRotationMatrix2D((W / 2, H / 2), angle, zoom), np.float64)
         A[:, 2] += shift
         flip = rng.random() < 0.5
@@ -56,7 +69,12 @@ def augment(samples: PoseSamples, idx: np.ndarray, rng: np.random.Generator
             A = np.array([[-1, 0, W - 1], [0, 1, 0]], np.float64) @ np.vstack([A, [0, 0, 1]])
         crop = cv2.warpAffine(samples.crops[i], A, (W, H), flags=cv2.INTER_LINEAR)
         gain, bias = rng.uniform(0.75, 1.25), rng.uniform(-20, 20)
-        crops[n] = np.clip(crop.astype(np.float32) * gain + bias, 0, 255).astype(np.uint8)
+        crop = np.clip(crop.astype(np.float32) * gain + bias, 0, 255).astype(np.uint8)
+        if randomise is not None:
+            if rng.random() < randomise.person_colour_p:
+                crop = jitter_colour(crop, rng)
+            crop = camera_effects(crop, rng, randomise)
+        crops[n] = crop
         xy = samples.xy[i] @ A[:, :2].T + A[:, 2]
         w = np.where(samples.visible[i], 1.0, np.where(samples.in_image[i], 0.5, 0.0))
         inside = (xy[:, 0] >= 0) & (xy[:, 0] < W) & (xy[:, 1] >= 0) & (xy[:, 1] < H)
@@ -86,8 +104,8 @@ def one_cycle_lr(progress: float, peak: float, warmup: float = 0.15) -> float:
 
 
 def train(samples: PoseSamples, steps: int, batch: int, lr: float, seed: int, init: Path | None = None,
-          max_seconds: float | None = None, log_every: int = 50, checkpoint: Path | None = None
-          ) -> tuple[TinyPose, int]:
+          max_seconds: float | None = None, log_every: int = 50, checkpoint: Path | None = None,
+          randomise: RandomiseSettings | None = None) -> tuple[TinyPose, int]:
     """Up to ``steps`` AdamW steps on random batches of augmented crops -> (net in eval mode, steps taken).
 
     The schedule runs on progress = max(step / steps, elapsed / max_seconds), so a busy machine ends the same
@@ -96,10 +114,16 @@ def train(samples: PoseSamples, steps: int, batch: int, lr: float, seed: int, in
     rng = np.random.default_rng(seed)
     torch.manual_seed(seed)
     net = TinyPose()
+    frozen_bn = init is not None and init.suffix == ".onnx"  # folded BatchNorms: keep them as they are
     if init is not None:
-        net.load_state_dict(torch.load(init, map_location="cpu"))
+        if frozen_bn:
+            load_onnx_weights(net, init)
+        else:
+            net.load_state_dict(torch.load(init, map_location="cpu"))
     opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=1e-4)
     net.train()
+    if frozen_bn:
+        freeze_batchnorm(net)
     start = time.time()
     order = rng.permutation(len(samples.crops))
     total, at, step = 0.0, 0, 0
@@ -114,7 +138,7 @@ def train(samples: PoseSamples, steps: int, batch: int, lr: float, seed: int, in
         if at + batch > len(order):
             order, at = rng.permutation(len(samples.crops)), 0
         idx, at = order[at:at + batch], at + batch
-        crops, xy, weights = augment(samples, idx, rng)
+        crops, xy, weights = augment(samples, idx, rng, randomise)
         x = torch.from_numpy(normalize_crops(crops))
         target = torch.from_numpy(gaussian_targets(xy))
         wt = torch.from_numpy(weights)[..., None, None]
@@ -164,7 +188,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--lr", type=float, default=4e-3)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--init", type=Path, help="start from these weights (a .pt state dict a run saved)")
+    parser.add_argument("--init", type=Path,
+                        help="start from these weights (a .pt state dict a run saved, or an exported .onnx)")
+    parser.add_argument("--randomise", action="store_true",
+                        help="imperfect boxes and camera effects (ringcap.training.randomise) on every crop")
+    parser.add_argument("--recipe", default="", help="free text recorded in the .train.json (how bouts were made)")
     parser.add_argument("--eval-bouts", help="glob of held-out synthetic bouts to score the exported model on")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
@@ -176,14 +204,18 @@ def main(argv: list[str] | None = None) -> None:
     start = time.time()
     weights = args.out.with_suffix(".pt")  # for --init; not shipped
     net, steps = train(samples, args.steps, args.batch, args.lr, args.seed, args.init,
-                       args.max_minutes * 60 if args.max_minutes else None, checkpoint=weights)
+                       args.max_minutes * 60 if args.max_minutes else None, checkpoint=weights,
+                       randomise=RandomiseSettings() if args.randomise else None)
     torch.save(net.state_dict(), weights)
     seconds = time.time() - start
     export_onnx(PoseContract(net), torch.zeros(1, 3, *INPUT_HW), args.out, "heatmaps")
     info = {"bouts": [b.name for b in bouts], "crops": len(samples.crops), "steps": steps,
             "batch": args.batch, "lr": args.lr, "seed": args.seed, "init": str(args.init) if args.init else None,
             "train_seconds": round(seconds), "max_minutes": args.max_minutes, "input_hw": list(INPUT_HW),
-            "heatmap_hw": [64, 48], "padding": PADDING, "torch": torch.__version__}
+            "heatmap_hw": [64, 48], "padding": PADDING, "torch": torch.__version__,
+            "randomise": dataclasses.asdict(RandomiseSettings()) if args.randomise else None,
+            "targets": "every rendered person (boxers, referee, people outside the ring) with >= 150 mask px",
+            "recipe": args.recipe or None}
     if args.eval_bouts:
         eval_bouts = sorted(Path(p) for p in glob.glob(args.eval_bouts))
         info["eval"] = {"bouts": [b.name for b in eval_bouts], "boxes": "ground truth",
