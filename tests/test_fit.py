@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import pickle
 from dataclasses import replace
 
@@ -17,7 +18,7 @@ from ringcap.body import BodyModel, forward_numpy, load_body_model, world_global
 from ringcap.errors import ConfigError
 from ringcap.fit import (FitSettings, FitStage, GaussianMixturePrior, LossWeights, SMPLFit, VPoser, fit_bout,
                          fit_metrics, load_gmm, load_priors, load_vposer)
-from ringcap.fit.losses import (geman_mcclure, loss_2d, loss_3d, loss_gmm, loss_reg_pose, loss_reg_shape,
+from ringcap.fit.losses import (geman_mcclure, loss_2d, loss_3d, loss_accel, loss_gmm, loss_reg_pose, loss_reg_shape,
                                 loss_smooth, loss_vposer, project)
 from ringcap.fit.model import continuous_rotvec, initial_root, reduced_body
 from ringcap.fit.stage import windows
@@ -90,6 +91,97 @@ def test_regularisers_and_smoothness_are_minimal_at_rest_and_constant_motion():
     assert torch.isclose(loss_smooth(still_pose, moved, 2.0), 2 * loss_smooth(still_pose, moved, 1.0))
 
 
+def test_acceleration_term_is_zero_at_constant_velocity_and_positive_otherwise():
+    start = torch.as_tensor(RNG.normal(size=(2, 1, 30, 3)))
+    velocity = torch.as_tensor(RNG.normal(0, 0.05, size=(2, 1, 30, 3)))
+    steady = start + velocity * torch.arange(7, dtype=torch.float64)[None, :, None, None]
+    assert loss_accel(steady, 3.0).item() < 1e-24
+    assert all(loss_accel(v, 3.0) > 0 for v in _perturbations(steady))
+    # Unlike L_smooth, it does not charge the velocity itself; it charges a change of velocity by its square.
+    pose = torch.zeros(2, 7, 24, 3, dtype=torch.float64)
+    assert loss_smooth(pose, steady, 3.0) > 0
+    kick = steady.clone()
+    kick[:, 3] += 0.01
+    # One displaced frame t: second differences -2d at t, +d at t-1 and t+1 -> (1 + 4 + 1) d^2 per coordinate.
+    expected = 3.0 * 6 * 0.01**2 * 2 * 30 * 3 / 7
+    assert loss_accel(kick, 3.0).item() == pytest.approx(expected, rel=1e-9)
+    assert loss_accel(kick[:, :2], 3.0) == 0  # fewer than three frames: no second difference
+
+
+def test_acceleration_term_makes_a_tiny_fit_minimal_at_the_truth():
+    """A noisy sequence fitted by L3D + w L_accel: the truth (constant velocity) is the minimiser's limit, and the
+    weighted fit is closer to it than the data alone; a weight that also charges the truth's steps (L_smooth) is
+    not."""
+    t, j = 40, 4
+    times = torch.arange(t, dtype=torch.float64)[None, :, None, None]
+    truth = torch.as_tensor(RNG.normal(size=(1, 1, j, 3))) + 0.03 * times * torch.tensor([1.0, -0.5, 0.2],
+                                                                                          dtype=torch.float64)
+    noisy = truth + torch.as_tensor(RNG.normal(0, 0.02, size=truth.shape))
+    conf = torch.ones(1, t, j, dtype=torch.float64)
+
+    def fitted(w_accel: float, w_smooth: float = 0.0) -> torch.Tensor:
+        x = noisy.clone().requires_grad_(True)
+        opt = torch.optim.LBFGS([x], max_iter=500, tolerance_grad=1e-12, tolerance_change=1e-15,
+                                line_search_fn="strong_wolfe")
+
+        def closure() -> torch.Tensor:
+            opt.zero_grad()
+            loss = (loss_3d(x, noisy, conf) + w_accel * loss_accel(x)
+                    + w_smooth * loss_smooth(torch.zeros(1, t, 24, 3, dtype=torch.float64), x))
+            loss.backward()
+            return loss
+
+        opt.step(closure)
+        return x.detach()
+
+    def error(x: torch.Tensor) -> float:
+        return float((x - truth).norm(dim=-1).mean())
+
+    assert loss_accel(truth).item() < 1e-24 < loss_accel(noisy).item()
+    errors = [error(fitted(w)) for w in (0.0, 1.0, 100.0, 1e5)]
+    assert errors[0] == pytest.approx(error(noisy), rel=1e-6)
+    assert errors[0] > errors[1] > errors[2] > errors[3]
+    assert errors[3] < 0.5 * errors[0]
+    # First differences pull a moving truth toward standing still: a strong L_smooth ends far from it.
+    assert error(fitted(0.0, 1e5)) > errors[0]
+
+
+def test_acceleration_weight_follows_the_frame_rate_and_the_stage_scale(body, priors):
+    from ringcap.fit.optimise import objective_terms
+
+    settings = FitSettings(weights=LossWeights(smooth=2.0, accel=3.0))
+    at_60 = settings.at_frame_rate((60.0 / 30.0) ** 2)
+    assert at_60.weights.smooth == pytest.approx(8.0) and at_60.weights.accel == pytest.approx(48.0)
+    # The same motion sampled twice as fast has second differences a quarter as large: the same cost.
+    accelerating = torch.as_tensor(RNG.normal(size=(1, 1, 5, 3))) + 0.5 * torch.arange(
+        7, dtype=torch.float64)[None, :, None, None] ** 2 / 30.0**2
+    fast = torch.as_tensor(accelerating.numpy()[:, :1]) + 0.5 * torch.arange(
+        13, dtype=torch.float64)[None, :, None, None] ** 2 / 60.0**2
+    cost_30 = settings.weights.accel * loss_accel(accelerating) * accelerating.shape[1] / (accelerating.shape[1] - 2)
+    cost_60 = at_60.weights.accel * loss_accel(fast) * fast.shape[1] / (fast.shape[1] - 2)
+    assert float(cost_60) == pytest.approx(float(cost_30), rel=1e-9)
+    # In the objective, w_accel is scaled by the stage's smooth_scale and dropped where smoothness is off.
+    fit_body = reduced_body(body, 16, torch.float64)
+    g = torch.Generator().manual_seed(0)
+    p, t = 1, 5
+    params = {"betas": torch.zeros(p, 10, dtype=torch.float64),
+              "global_orient": torch.randn(p, t, 3, generator=g, dtype=torch.float64) * 0.3,
+              "body_pose": torch.randn(p, t, 23, 3, generator=g, dtype=torch.float64) * 0.2,
+              "transl": torch.randn(p, t, 3, generator=g, dtype=torch.float64) * 0.1}
+    data = {"target_3d": torch.zeros(p, t, 17, 3, dtype=torch.float64),
+            "confidence_3d": torch.ones(p, t, 17, dtype=torch.float64),
+            "observed_2d": torch.zeros(0, p, t, 17, 2, dtype=torch.float64),
+            "confidence_2d": torch.zeros(0, p, t, 17, dtype=torch.float64),
+            "projections": torch.zeros(0, 3, 4, dtype=torch.float64)}
+    pr = replace(priors, vposer=copy.deepcopy(priors.vposer).double())  # .double() converts the shared fixture
+    stage = FitStage("s", ("global", "body_pose"), 1, smooth_scale=1.0)
+    base = objective_terms(fit_body, pr, data, params, settings.weights, stage, settings, True)["accel"]
+    half = objective_terms(fit_body, pr, data, params, settings.weights, replace(stage, smooth_scale=0.5), settings,
+                           True)["accel"]
+    assert float(base) > 0 and float(half) == pytest.approx(0.5 * float(base), rel=1e-12)
+    assert "accel" not in objective_terms(fit_body, pr, data, params, settings.weights, stage, settings, False)
+
+
 def test_gmm_term_is_minimal_at_the_mean_of_a_single_gaussian():
     d = 69
     a = RNG.normal(size=(d, d))
@@ -128,6 +220,7 @@ def test_loss_gradients_pass_gradcheck_in_float64():
     pose = torch.as_tensor(RNG.normal(0, 0.2, size=(1, 3, 24, 3))).requires_grad_(True)
     verts = torch.as_tensor(RNG.normal(size=(1, 3, 5, 3))).requires_grad_(True)
     assert torch.autograd.gradcheck(lambda p, v: loss_smooth(p, v, 2.5), (pose, verts))
+    assert torch.autograd.gradcheck(lambda v: loss_accel(v, 2.5), (verts,))
     body_pose = torch.as_tensor(RNG.normal(0, 0.2, size=(1, 2, 23, 3))).requires_grad_(True)
     a = RNG.normal(size=(2, 69, 69))
     gmm = GaussianMixturePrior(RNG.normal(0, 0.2, size=(2, 69)), a @ a.transpose(0, 2, 1) / 69 + 0.1 * np.eye(69),
@@ -442,12 +535,13 @@ def test_loss_terms_add_up_to_the_objective_and_split_by_person(body, priors):
             "observed_2d": torch.as_tensor(rig.project(target.numpy(), distort=False)),
             "confidence_2d": torch.rand(len(rig), p, t, 17, generator=g, dtype=torch.float64),
             "projections": torch.as_tensor(rig.projection_matrices())}
-    settings = FitSettings()
+    settings = FitSettings(weights=LossWeights(accel=2.0))  # accel is off by default; on here, so every term shows
     vposer = priors.vposer.double()
     pr = replace(priors, vposer=vposer)
     stage = settings.stages[1]
     terms = objective_terms(fit_body, pr, data, params, settings.weights, stage, settings, True)
     assert set(terms) == set(TERMS)
+    assert "accel" not in objective_terms(fit_body, pr, data, params, FitSettings().weights, stage, settings, True)
     total = objective(fit_body, pr, data, params, settings.weights, stage, settings, True)
     assert float(total) == pytest.approx(sum(float(v) for v in terms.values()), rel=1e-12)
     per_person = _person_terms(fit_body, pr, data, params, settings.weights, stage, settings, True)
@@ -464,12 +558,14 @@ def test_loss_terms_add_up_to_the_objective_and_split_by_person(body, priors):
 
 
 def test_fit_bout_reports_loss_terms_per_stage_and_person(body, priors):
+    from ringcap.fit.optimise import TERMS
+
     truth, verts, smpl24, coco, joints, kp, assoc, rig = _exact_bout(body, 8)
     fit = fit_bout(joints, kp, assoc, rig, body, priors, FitSettings(shape_frames=4), 30.0, bout="exact")
     assert set(fit.loss_terms) == {"shape", "pose"}
     for stages in fit.loss_terms.values():
         assert list(stages) == [s.name for s in FitSettings().stages]
-        assert all(v.shape == (1, 7) and (v >= 0).all() for v in stages.values())
+        assert all(v.shape == (1, len(TERMS)) and (v >= 0).all() for v in stages.values())
     # Exact evidence: freeing the body pose brings the 3D data term well below the root-only stage's.
     assert fit.loss_terms["pose"]["all"][0, 0] < 0.5 * fit.loss_terms["pose"]["orient_transl"][0, 0]
 

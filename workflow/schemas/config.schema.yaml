@@ -1067,6 +1067,13 @@ properties:
             description: w4 on frame-to-frame pose (rad^2) and vertex (m^2) differences, at smooth_reference_fps.
             type: number
             default: 1.0
+          accel:
+            description: On the vertices' squared second differences over time (m^2, summed over the mesh; zero at
+              constant velocity), at smooth_reference_fps (scaled by (fps / it)^4 otherwise) and by each stage's
+              smooth_scale; 0 = off.
+            type: number
+            minimum: 0
+            default: 0.0
           gmm:
             description: w5 on the GMM negative log-likelihood of the body pose, per nat.
             type: number

@@ -82,6 +82,19 @@ def loss_smooth(full_pose: torch.Tensor, vertices: torch.Tensor, vertex_scale: f
     return total / full_pose.shape[1]
 
 
+def loss_accel(vertices: torch.Tensor, vertex_scale: float = 1.0) -> torch.Tensor:
+    """L_accel = sum_t ||M^(t+1) - 2 M^t + M^(t-1)||^2, the squared second difference over time of the placed
+    mesh points (root turn and translation included): zero for motion at constant velocity, so unlike L_smooth it
+    does not slow the body down, only the changes of its velocity (the accelerations physics must explain by force).
+
+    vertices (P, T, V', 3) m, a subset of the mesh whose summed squared second difference is multiplied by
+    ``vertex_scale`` (V / V' to stand for the whole mesh) -> scalar m^2 (sum over persons of the sum over frame
+    triples divided by T; 0 when T < 3).
+    """
+    d2 = vertices[:, 2:] - 2 * vertices[:, 1:-1] + vertices[:, :-2]
+    return vertex_scale * (d2 * d2).sum() / vertices.shape[1]
+
+
 def loss_gmm(prior: GaussianMixturePrior, body_pose: torch.Tensor) -> torch.Tensor:
     """L_GMM = 1/N sum_i GMM(theta_i): body_pose (P, T, 23, 3) rad -> scalar nats (sum over persons of the mean
     over frames of the mixture's negative log-likelihood)."""

@@ -15,7 +15,7 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from ringcap.body.lbs import axis_angle_to_matrix
-from ringcap.fit.losses import (loss_2d, loss_3d, loss_gmm, loss_reg_pose, loss_reg_shape, loss_smooth,
+from ringcap.fit.losses import (loss_2d, loss_3d, loss_accel, loss_gmm, loss_reg_pose, loss_reg_shape, loss_smooth,
                                 loss_vposer)
 from ringcap.fit.model import FitBody
 from ringcap.fit.priors import Priors
@@ -55,7 +55,7 @@ class WindowParams:
 
 
 VIEW_FIRST = ("observed_2d", "confidence_2d", "pixel_scale")  # WindowData fields indexed (C, P, ...)
-TERMS = ("data_3d", "data_2d", "reg_pose", "reg_shape", "gmm", "vposer", "smooth")  # keys of objective_terms
+TERMS = ("data_3d", "data_2d", "reg_pose", "reg_shape", "gmm", "vposer", "smooth", "accel")  # keys of objective_terms
 
 
 def objective_terms(body: FitBody, priors: Priors, data: dict[str, torch.Tensor], params: dict[str, torch.Tensor],
@@ -66,7 +66,7 @@ def objective_terms(body: FitBody, priors: Priors, data: dict[str, torch.Tensor]
 
     ``data``/``params`` hold the tensors of :class:`WindowData`/:class:`WindowParams` by field name; the root may
     come as ``root_rotation`` (P, T, 3, 3) matrices instead of ``global_orient`` (what :func:`fit_window` passes).
-    ``smooth`` False drops L_smooth (windows of frames that are not consecutive, e.g. the shape pass).
+    ``smooth`` False drops L_smooth and L_accel (windows of frames that are not consecutive, e.g. the shape pass).
     """
     betas, bp, tr = params["betas"], params["body_pose"], params["transl"]
     p, t = bp.shape[:2]
@@ -90,10 +90,13 @@ def objective_terms(body: FitBody, priors: Priors, data: dict[str, torch.Tensor]
         terms["gmm"] = prior * weights.gmm * loss_gmm(priors.gmm, bp)
     if weights.vposer > 0:
         terms["vposer"] = prior * weights.vposer * loss_vposer(priors.vposer, bp)
-    w_smooth = weights.smooth * stage.smooth_scale
-    if smooth and w_smooth > 0 and t > 1:
+    w_smooth, w_accel = weights.smooth * stage.smooth_scale, weights.accel * stage.smooth_scale
+    if smooth and (w_smooth > 0 and t > 1 or w_accel > 0 and t > 2):
         vertices = place(out.vertices[:, : body.n_smooth])
-        terms["smooth"] = w_smooth * loss_smooth(bp, vertices, body.vertex_scale, root_rotation=root)
+        if w_smooth > 0:
+            terms["smooth"] = w_smooth * loss_smooth(bp, vertices, body.vertex_scale, root_rotation=root)
+        if w_accel > 0 and t > 2:
+            terms["accel"] = w_accel * loss_accel(vertices, body.vertex_scale)
     return terms
 
 

@@ -24,6 +24,8 @@ class LossWeights:
     reg_pose: w3 on ||theta_body||^2, per rad^2.
     reg_shape: w3 on ||beta||^2 (beta in the model's unit-variance units).
     smooth: w4 on ||theta^t - theta^(t-1)||^2 (rad^2) + ||M^t - M^(t-1)||^2 (m^2, summed over the vertices).
+    accel: on ||M^(t+1) - 2 M^t + M^(t-1)||^2 (m^2, summed over the vertices; :func:`~ringcap.fit.losses.loss_accel`),
+        scaled by each stage's smooth_scale; 0 = off.
     gmm: w5 on the GMM negative log-likelihood of the body pose (nats).
     vposer: w6 on ||z(theta)||^2 of the VPoser latent.
     """
@@ -33,6 +35,7 @@ class LossWeights:
     reg_pose: float = 0.001
     reg_shape: float = 0.01
     smooth: float = 1.0
+    accel: float = 0.0
     gmm: float = 0.005
     vposer: float = 0.005
 
@@ -46,8 +49,8 @@ class LossWeights:
 class FitStage:
     """One LBFGS stage: the parameter groups it frees (of ``PARAMETER_GROUPS``), its iterations and weight scales.
 
-    prior_scale multiplies reg_pose, reg_shape, gmm and vposer; smooth_scale the smoothness weight; data_2d_scale
-    the 2D weight. Frozen groups keep their current values.
+    prior_scale multiplies reg_pose, reg_shape, gmm and vposer; smooth_scale the smoothness weights (smooth and
+    accel); data_2d_scale the 2D weight. Frozen groups keep their current values.
     """
 
     name: str
@@ -108,7 +111,8 @@ class FitSettings:
     smooth_vertices: mesh vertices (evenly spaced indices) whose displacement enters L_smooth, the sum scaled by
         V / smooth_vertices to stand for all V; 0 = all vertices.
     smooth_reference_fps: the frame rate at which ``weights.smooth`` applies as given, Hz; at f Hz it is scaled
-        by (f / smooth_reference_fps)^2 so that the same velocity costs the same (differences are per frame).
+        by (f / smooth_reference_fps)^2 so that the same velocity costs the same (differences are per frame), and
+        ``weights.accel`` by (f / smooth_reference_fps)^4 so that the same acceleration costs the same.
     lbfgs_history: LBFGS memory (history_size).
     precondition: optimise each parameter in units that move the keypoints about equally
         (:func:`ringcap.fit.model.parameter_scales`); LBFGS then converges in far fewer iterations.
@@ -164,8 +168,10 @@ class FitSettings:
             raise ConfigError(f"fit.smooth_reference_fps must be > 0, got {self.smooth_reference_fps}")
 
     def at_frame_rate(self, scale: float) -> "FitSettings":
-        """These settings with the smoothness weight multiplied by ``scale``."""
-        return replace(self, weights=replace(self.weights, smooth=self.weights.smooth * scale))
+        """These settings with the smoothness weight multiplied by ``scale`` = (fps / reference)^2 and the
+        acceleration weight by scale^2 (a per-frame second difference shrinks as 1 / fps^2)."""
+        return replace(self, weights=replace(self.weights, smooth=self.weights.smooth * scale,
+                                             accel=self.weights.accel * scale * scale))
 
 
 def _stage_from_mapping(value: Any, index: int) -> FitStage:
