@@ -93,7 +93,8 @@ def test_config_defaults_and_errors():
     validate_config(config, CONFIG_SCHEMA)
     assert config["ingest"] == {"fps_tolerance": 0.01, "max_frame_mismatch": 0}
     assert config["synthetic"]["d1"] == {"seed": 3, "seconds": 8.0, "fps": 30, "n_cameras": 4, "width": 640,
-                                         "height": 480, "referee": False, "n_outside": 0}
+                                         "height": 480, "referee": False, "n_outside": 0,
+                                         "repertoire": "boxing"}
     with pytest.raises(ConfigError, match="config key 'ingest.max_frame_mismatch'"):
         validate_config({"bouts": "x", "camera_sets": {}, "ingest": {"max_frame_mismatch": -1}}, CONFIG_SCHEMA)
     with pytest.raises(ConfigError, match="Additional properties"):
