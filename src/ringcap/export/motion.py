@@ -17,6 +17,7 @@ import pyarrow as pa
 from ringcap.body import BodyModelData, forward_numpy, rest_joints
 from ringcap.errors import StageError
 from ringcap.io.ground_truth import fixed_list_to_numpy
+from ringcap.io.tables import role_map
 from ringcap.joints import COCO17
 from ringcap.physics.reference import N_HINGES, ROOT_Q, smpl_from_qpos
 
@@ -122,10 +123,7 @@ def joint_tracks_from_joints3d(table: pa.Table, where: str = "joints3d table") -
 
 def roles_from_joints3d(table: pa.Table) -> dict[str, str]:
     """A ``joints3d`` table -> {person id (str): role} from its ``role`` column ({} where it has none)."""
-    if "role" not in table.column_names:
-        return {}
-    persons, roles = table.column("person_id").to_pylist(), table.column("role").to_pylist()
-    return {str(int(p)): str(r) for p, r in zip(persons, roles)}
+    return {str(p): r for p, r in (role_map(table) or {}).items()}
 
 
 def smpl24_joints(body: BodyModelData, motion: SmplMotion) -> np.ndarray:

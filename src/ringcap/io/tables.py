@@ -155,6 +155,15 @@ JOINTS3D_ROLE = pa.field("role", pa.string())  # present where the triangulation
 ROLE_COLUMN = JOINTS3D_ROLE  # the same optional column in the fit's and the physics' tables, from the joints3d's
 
 
+def role_map(table: pa.Table) -> dict[int, str] | None:
+    """{person id: role} from a table's optional :data:`ROLE_COLUMN` (joints3d, SMPL fit, physics), None where it
+    has none."""
+    if ROLE_COLUMN.name not in table.column_names:
+        return None
+    persons, roles = table.column("person_id").to_pylist(), table.column(ROLE_COLUMN.name).to_pylist()
+    return {int(p): str(r) for p, r in zip(persons, roles)}
+
+
 def with_role_column(table: pa.Table, roles: Mapping[int, str] | None) -> pa.Table:
     """``table`` (with a ``person_id`` column) with :data:`ROLE_COLUMN` appended from ``roles`` {person id: role};
     unchanged for None. A person id without a role is a :class:`StageError`."""

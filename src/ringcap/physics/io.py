@@ -11,6 +11,7 @@ import pyarrow.parquet as pq
 from ringcap.errors import StageError
 from ringcap.io.atomic import atomic_path
 from ringcap.io.ground_truth import KIND_JOINTS3D, fixed_list_to_numpy, read_ground_truth
+from ringcap.io.tables import ROLE_COLUMN, role_map
 from ringcap.physics.mpc import PhysicsResult
 from ringcap.physics.reference import SmplSequence
 
@@ -24,11 +25,9 @@ def read_fit(path: str | os.PathLike[str]) -> SmplSequence:
 
 def read_fit_roles(path: str | os.PathLike[str]) -> dict[int, str] | None:
     """{person id: role} from the fit's SMPL table (its optional ``role`` column), None where it has none."""
-    schema = pq.read_schema(path)
-    if "role" not in schema.names:
+    if ROLE_COLUMN.name not in pq.read_schema(path).names:
         return None
-    table = pq.read_table(path, columns=["person_id", "role"])
-    return {int(p): str(r) for p, r in zip(table["person_id"].to_pylist(), table["role"].to_pylist())}
+    return role_map(pq.read_table(path, columns=["person_id", ROLE_COLUMN.name]))
 
 
 def read_ground_truth_smpl24(directory: str | os.PathLike[str], fit: SmplSequence) -> np.ndarray | None:

@@ -102,8 +102,9 @@ def detector_samples(bout_dirs: Iterable[Path], input_hw: tuple[int, int], every
             keep = idx[(rows["area"][idx] >= MIN_MASK_PX) & np.isfinite(rows["box"][idx]).all(axis=1)]
             images.append(boxed)
             boxes.append((rows["box"][keep] * r).astype(np.float32))
-            shown = idx[rows["area"][idx] > 0]
-            masks.append(([str(v) for v in rows["rle"][shown]], image.shape[:2], float(r)))
+            if with_masks:
+                shown = idx[rows["area"][idx] > 0]
+                masks.append(([str(v) for v in rows["rle"][shown]], image.shape[:2], float(r)))
     return DetectorSamples(np.stack(images), boxes, masks if with_masks else None)
 
 
