@@ -20,6 +20,7 @@ from ringcap.fit import (FitSettings, FitStage, GaussianMixturePrior, LossWeight
                          fit_metrics, load_gmm, load_priors, load_vposer)
 from ringcap.fit.losses import (geman_mcclure, loss_2d, loss_3d, loss_accel, loss_gmm, loss_reg_pose, loss_reg_shape,
                                 loss_smooth, loss_vposer, project)
+from ringcap.fit.diagnostics import NOISE_FLOOR_MM
 from ringcap.fit.model import continuous_rotvec, initial_root, reduced_body
 from ringcap.fit.stage import windows
 from ringcap.io import ground_truth as gt
@@ -480,7 +481,7 @@ def _two_person_inputs(rig, points):
 def test_fit_diagnostics_report_residuals_per_joint_camera_and_frame(body):
     from ringcap.fit import fit_diagnostics
 
-    t, p = 5, 2
+    t, p = 12, 2
     rig = ring_rig(3, 640, 480, 0, distortion=True)
     go = np.tile(world_global_orient(np.array([0.0, np.pi]))[None], (t, 1, 1))
     tr = np.stack([np.tile([0.5, 0.0, 0.0], (t, 1)), np.tile([-0.5, 0.3, 0.0], (t, 1))], axis=1)
@@ -513,9 +514,34 @@ def test_fit_diagnostics_report_residuals_per_joint_camera_and_frame(body):
         assert a["reprojection_fit_px"][name] == pytest.approx(expected[c], abs=1e-2)
     assert b["reprojection_fit_px"][rig.names[2]] is None  # a view the triangulation did not use
     assert a["frames"] == t and b["bone_length_std_mm"]["fit"] == pytest.approx(0.0, abs=1e-6)
+    # Both triangulations keep their bone lengths (constant offsets): no noise, so the ratio is to the floor.
+    assert a["triangulation_noise_mm"] == pytest.approx(0.0, abs=1e-3)
+    assert a["residual_over_noise"] == pytest.approx(10.0 / NOISE_FLOOR_MM, abs=0.01)
+    assert b["residual_over_noise"] == pytest.approx(30.0 / 17 / NOISE_FLOOR_MM, abs=0.01)
     over_time = d["residual_over_time_mm"]
     assert over_time["frame"] == list(range(t)) and over_time["persons"]["4"][3] is None
     assert over_time["persons"]["3"] == pytest.approx([10.0] * t, abs=0.05)
+
+
+def test_bone_noise_is_the_random_error_of_the_triangulated_joints(body):
+    from ringcap.fit.diagnostics import MAXWELL_MEAN, MIN_BONE_FRAMES, bone_noise_mm
+
+    rng = np.random.default_rng(0)
+    t = 400
+    go = rng.normal(0.0, 1.0, (t, 3))  # a body turning and moving at random: its bones keep their lengths
+    c17 = forward_numpy(body, np.zeros(10), go, np.zeros((t, 23, 3)), rng.normal(0.0, 1.0, (t, 3)))[2]
+    assert bone_noise_mm(c17) == pytest.approx(0.0, abs=1e-3)
+    sigma = 0.010  # m per axis, independent per joint and frame
+    noisy = c17 + rng.normal(0.0, sigma, c17.shape)
+    assert bone_noise_mm(noisy) == pytest.approx(MAXWELL_MEAN * sigma * 1000.0, rel=0.05)
+    assert np.linalg.norm(noisy - c17, axis=-1).mean() * 1000 == pytest.approx(MAXWELL_MEAN * sigma * 1000, rel=0.02)
+    # An error shared by all joints of a frame keeps the bones: the estimate is a lower bound, blind to it.
+    shifted = c17 + rng.normal(0.0, 0.03, (t, 1, 3))
+    assert bone_noise_mm(shifted) == pytest.approx(0.0, abs=1e-3)
+    assert np.isnan(bone_noise_mm(noisy[: MIN_BONE_FRAMES - 1]))
+    missing = noisy.copy()
+    missing[:, 6] = np.nan  # a joint never seen: its bones leave the estimate, the rest still give it
+    assert bone_noise_mm(missing) == pytest.approx(MAXWELL_MEAN * sigma * 1000.0, rel=0.06)
 
 
 def test_loss_terms_add_up_to_the_objective_and_split_by_person(body, priors):

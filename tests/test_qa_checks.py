@@ -92,6 +92,10 @@ CRAFTED = {
     "filled_share": (with_person(0, filled=np.full(T, 0.8)), DEMO_STAGES, "fail", ["person #0", "80%"]),
     "bone_length_cv": (with_person(0, bone_length_cv=0.4), DEMO_STAGES, "fail", ["person #0", "40%"]),
     "fit_residual_mm": (with_person(1, fit_residual_mm=np.full(T, 70.0)), DEMO_STAGES, "warn", ["person #1", "70 mm"]),
+    "fit_residual_over_noise": (demo_evidence(), {**DEMO_STAGES, "fit": {"per_person": {
+        "0": {"residual_to_triangulated_mm": 18.0, "triangulation_noise_mm": 25.0, "residual_over_noise": 0.72},
+        "1": {"residual_to_triangulated_mm": 80.0, "triangulation_noise_mm": 20.0, "residual_over_noise": 4.0}}}},
+        "fail", ["person #1", "80 mm", "4.0x the 20 mm", "not the evidence"]),
     "fit_reprojection_px": (with_person(0, fit_reprojection_px=np.full(T, 50.0)), DEMO_STAGES, "fail",
                             ["person #0", "50.0 px"]),
     "reference_correction_mm": (demo_evidence(), {**DEMO_STAGES, "physics": {"reference_correction_mm": 130.0}},

@@ -941,6 +941,18 @@ properties:
               joints, mm; higher is bad. Level at which it fails (null = never).'
             type: [number, 'null']
             default: 120.0
+          fit_residual_over_noise_warn:
+            description: 'Per person: the fit''s mean distance to its triangulated joints over the random error
+              their varying bone lengths imply (stages.fit.per_person.residual_over_noise), ratio; higher is bad.
+              Level at which it warns (null = never).'
+            type: [number, 'null']
+            default: 1.5
+          fit_residual_over_noise_fail:
+            description: 'Per person: the fit''s mean distance to its triangulated joints over the random error
+              their varying bone lengths imply (stages.fit.per_person.residual_over_noise), ratio; higher is bad.
+              Level at which it fails (null = never).'
+            type: [number, 'null']
+            default: 3.0
           fit_reprojection_px_warn:
             description: 'Per person: median distance between the fitted joints projected into each camera and its 2D
               detections, px; higher is bad. Level at which it warns (null = never).'

@@ -23,6 +23,14 @@ from ringcap.io.keypoints2d import Keypoints2D
 from ringcap.joints import COCO17, COCO17_BONES
 from ringcap.triangulate.stage import Joints3D
 
+# Mean length of an isotropic 3D Gaussian error of per-axis std sigma (the Maxwell distribution's mean), / sigma.
+MAXWELL_MEAN = 2.0 * np.sqrt(2.0 / np.pi)
+# A bone enters the noise estimate when it is seen in this many frames (fewer give no variance worth the name).
+MIN_BONE_FRAMES = 10
+# Ratios to the triangulation's noise are taken against at least this, mm: below it the estimate is rounding (an
+# exact synthetic triangulation has none), and a fit within a few mm of its evidence follows it whatever the ratio.
+NOISE_FLOOR_MM = 5.0
+
 
 def _mean(values: np.ndarray, mask: np.ndarray, axis: int | tuple[int, ...] | None = None) -> np.ndarray:
     """Mean of ``values`` where ``mask``, NaN where nothing counts."""
@@ -71,7 +79,11 @@ def fit_diagnostics(fit: SMPLFit, triangulated: Joints3D, keypoints: Keypoints2D
     ``reprojection_fit_px`` / ``reprojection_triangulated_px`` (camera -> mean px between the fitted /
     triangulated joints projected into the camera and the 2D keypoints the triangulation used there) and their
     ``..._mean_px`` over all cameras; ``bone_length_std_mm`` (``fit`` / ``triangulated``: the mean over COCO17
-    bones of each bone length's standard deviation over frames); ``loss_share`` (as :func:`loss_shares`).
+    bones of each bone length's standard deviation over frames); ``triangulation_noise_mm`` (the random error of
+    the triangulated joints that their varying bone lengths imply, :func:`bone_noise_mm`) and
+    ``residual_over_noise`` (``residual_to_triangulated_mm`` / max(that, ``NOISE_FLOOR_MM``): near or below 1 the
+    fit is as close to its evidence as a body of constant bones can be; well above it, priors, smoothing or the
+    body model decide, not the evidence); ``loss_share`` (as :func:`loss_shares`).
     ``residual_over_time_mm``: ``frame`` (T,) and ``persons`` (id -> (T,) mean residual over joints, mm, None
     where absent). ``loss_share``: all persons together. ``cameras``: the rig's names.
     """
@@ -105,9 +117,10 @@ def fit_diagnostics(fit: SMPLFit, triangulated: Joints3D, keypoints: Keypoints2D
         tri_present = np.isfinite(tri[:, i]).all(-1)
         cam_fit, cam_tri = _mean(err_fit[:, :, i], both[:, :, i], (1, 2)), _mean(err_tri[:, :, i], both[:, :, i],
                                                                                   (1, 2))
+        residual, noise = _mean(d, h), bone_noise_mm(tri[:, i])
         per_person[str(int(pid))] = {
             "frames": int(fit.present[:, i].sum()),
-            "residual_to_triangulated_mm": _num(_mean(d, h)),
+            "residual_to_triangulated_mm": _num(residual),
             "residual_to_triangulated_median_mm": _num(np.median(d[h])) if h.any() else None,
             "residual_max_joint_mm": _num(np.nanmax(joint_mean)) if np.isfinite(joint_mean).any() else None,
             "residual_per_joint_mm": {name: _num(x) for name, x in zip(COCO17, joint_mean)},
@@ -119,6 +132,8 @@ def fit_diagnostics(fit: SMPLFit, triangulated: Joints3D, keypoints: Keypoints2D
             "reprojection_triangulated_mean_px": _num(_mean(err_tri[:, :, i], both[:, :, i])),
             "bone_length_std_mm": {"fit": _num(_bone_std_mm(fitted[:, i])),
                                    "triangulated": _num(_bone_std_mm(tri[:, i]))},
+            "triangulation_noise_mm": _num(noise),
+            "residual_over_noise": _num(residual / max(noise, NOISE_FLOOR_MM)) if np.isfinite(noise) else None,
             "loss_share": loss_shares(fit.loss_terms, i) if fit.loss_terms else {},
         }
         over_time[str(int(pid))] = [_num(x, 1) for x in _mean(d, h, axis=1)]
@@ -135,3 +150,23 @@ def _bone_std_mm(joints: np.ndarray) -> float:
     length = np.linalg.norm(joints[:, a] - joints[:, b], axis=-1)  # (T, n_bones)
     stds = [np.std(col[np.isfinite(col)]) for col in length.T if np.isfinite(col).sum() >= 2]
     return float(np.mean(stds)) * 1000.0 if stds else float("nan")
+
+
+def bone_noise_mm(joints: np.ndarray) -> float:
+    """(T, 17, 3) m triangulated joints -> the mean length of their random 3D error, mm, that the variation of the
+    COCO17 bone lengths over the bout implies (NaN if no bone is seen in ``MIN_BONE_FRAMES`` frames).
+
+    A body's bones keep their length, so a triangulated bone's length varies only by its ends' errors: with
+    independent isotropic errors of per-axis std sigma at each end, var(length) = 2 sigma^2 (the components along
+    the bone). sigma^2 is the mean over bones of var / 2, and the mean error length MAXWELL_MEAN sigma. Errors
+    that move both ends of a bone alike (a limb offset, a depth shared by the joints of one view pair) do not change
+    its length: this is a lower bound on the triangulation's error, not its whole (on the synthetic demo, 0.7x the
+    error against the truth). A keypoint that is not a fixed body point (a detector's shoulder rides up with the arm)
+    adds its own variation, counted here as noise because no body of constant bones can follow it either.
+    """
+    a, b = (np.array(x) for x in zip(*COCO17_BONES))
+    length = np.linalg.norm(joints[:, a] - joints[:, b], axis=-1)  # (T, n_bones) m, NaN where an end is missing
+    var = [np.var(col[np.isfinite(col)]) for col in length.T if np.isfinite(col).sum() >= MIN_BONE_FRAMES]
+    if not var:
+        return float("nan")
+    return float(MAXWELL_MEAN * np.sqrt(np.mean(var) / 2.0)) * 1000.0

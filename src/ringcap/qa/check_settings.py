@@ -60,6 +60,9 @@ class CheckSettings:
     # per person, fit vs triangulated joints
     fit_residual_mm_warn: float | None = 50.0
     fit_residual_mm_fail: float | None = 120.0
+    # per person, fit vs triangulated joints over the triangulation's own noise (stages.fit.per_person)
+    fit_residual_over_noise_warn: float | None = 1.5
+    fit_residual_over_noise_fail: float | None = 3.0
     # per person, fitted joints vs 2D detections
     fit_reprojection_px_warn: float | None = 15.0
     fit_reprojection_px_fail: float | None = 40.0
@@ -93,5 +96,5 @@ class CheckSettings:
 CHECKS: tuple[str, ...] = (
     "keypoint_confidence", "associated_share", "track_segment_s", "extra_persons", "missing_persons", "role_margin_m",
     "reprojection_error_px", "views_per_joint", "filled_share", "bone_length_cv", "fit_residual_mm",
-    "fit_reprojection_px", "reference_correction_mm", "lost_share", "falls", "residual_force_pct", "feet_height_m",
+    "fit_residual_over_noise", "fit_reprojection_px", "reference_correction_mm", "lost_share", "falls", "residual_force_pct", "feet_height_m",
 )

@@ -193,8 +193,17 @@ def _median_share(values: np.ndarray) -> float | None:
 
 
 def _stage_metric_checks(c: _Collector, stages: Mapping[str, Any]) -> None:
-    """Physics' floor correction and residual force, judged per person where the stage reports persons (the
-    bout's figure would hide which boxer is off the floor), else on the bout's figure."""
+    """The fit's residual against the triangulation's noise, per person; physics' floor correction and residual
+    force, judged per person where the stage reports persons (the bout's figure would hide which boxer is off the
+    floor), else on the bout's figure."""
+    fit_persons = stages.get("fit", {}).get("per_person") or {}
+    for pid, figures in sorted(fit_persons.items(), key=lambda kv: int(kv[0])):
+        noise = figures.get("triangulation_noise_mm")
+        c.judge("fit_residual_over_noise", "fit", f"person #{pid}", figures.get("residual_over_noise"), False,
+                lambda v, lv: f"fitted body {figures.get('residual_to_triangulated_mm', float('nan')):.0f} mm from "
+                              f"the triangulated joints, {v:.1f}x the {noise:.0f} mm the triangulation's own noise "
+                              f"explains (> {lv:g}x): priors, smoothing or the body model decide this fit, not "
+                              f"the evidence")
     physics = stages.get("physics", {})
     per_person = physics.get("per_person") or {}
     subjects = ([(f"person #{pid}", figures) for pid, figures in sorted(per_person.items(), key=lambda kv: int(kv[0]))]
