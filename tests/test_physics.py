@@ -357,6 +357,15 @@ def test_track_bout_a_few_frames(body, bout):
     assert accel["accel_error_mm_s2"] == pytest.approx(2500.0)
     assert accel["kinematic_accel_error_mm_s2"] != pytest.approx(2500.0)
     assert accel["truth_jitter_mm_s3"] == pytest.approx(jitter_mm_s3(result.joints, 30.0))  # a parabola has no jerk
+    # A truth whose second person is the referee: the overall figures are the boxer's, each role has its own,
+    # and the referee is scored as a person like the boxer (the physics simulates him too).
+    roles = physics_metrics(result, model, fit, result.joints + bend, gt_roles=("boxer", "referee"))
+    assert roles["accel_error_mm_s2"] == pytest.approx(2000.0)
+    assert roles["per_role"]["boxer"]["accel_error_mm_s2"] == pytest.approx(2000.0)
+    assert roles["per_role"]["referee"]["accel_error_mm_s2"] == pytest.approx(3000.0)
+    assert roles["per_role"]["referee"]["persons"] == 1
+    assert roles["per_person"]["1"]["accel_error_mm_s2"] == pytest.approx(3000.0)
+    assert "per_role" not in accel
     for key in ("jitter_mm_s3", "kinematic_jitter_mm_s3"):
         assert np.isfinite(metrics[key]) and np.isfinite(metrics["per_person"]["1"][key])
 
@@ -705,3 +714,25 @@ def test_cost_contacts_are_the_pairs_with_another_person_or_the_floor(body, bout
             expected.append((own, dist, 0.0))
     assert {m for _, _, m in expected} == {0.0, settings.tracking.collision_margin_m}  # both kinds present
     assert [(g, dist, margin) for g, _, _, dist, margin, _ in got] == expected
+
+
+def test_ground_truth_for_physics_keeps_the_referee_and_drops_the_crowd(tmp_path):
+    from ringcap.physics.io import read_ground_truth_smpl24
+
+    frames = np.arange(10, 16)
+    rows = [(f, p, role) for f in frames for p, role in ((0, "boxer"), (1, "boxer"), (3, "other"))]
+    rows += [(f, 2, "referee") for f in frames[2:]]  # the referee enters two frames late
+    frame, person, role = (np.array(c) for c in zip(*rows))
+    smpl24 = (person * 10.0 + frame * 0.1)[:, None, None] * np.ones((1, 24, 3))
+    table = gt.joints3d_table(frame, person, smpl24, np.zeros((len(rows), 17, 3)), role)
+    gt.write_ground_truth(table, tmp_path / "joints3d.parquet", gt.KIND_JOINTS3D, {"fps": 30.0})
+    fit = SmplSequence(frames, np.array([5, 6]), np.zeros((2, 10)), np.zeros((2, 6, 3)), np.zeros((2, 6, 23, 3)),
+                       np.zeros((2, 6, 3)))
+    joints, roles = read_ground_truth_smpl24(tmp_path, fit)
+    assert roles == ("boxer", "boxer", "referee") and joints.shape == (3, 6, 24, 3)
+    np.testing.assert_allclose(joints[2, 2:, 0, 0], 20.0 + frames[2:] * 0.1)
+    assert np.isnan(joints[2, :2]).all() and np.isfinite(joints[:2]).all()
+    # a boxer missing from one of the fit's frames: no truth to score against
+    longer = replace(fit, frames=np.arange(10, 17), global_orient=np.zeros((2, 7, 3)),
+                     body_pose=np.zeros((2, 7, 23, 3)), transl=np.zeros((2, 7, 3)))
+    assert read_ground_truth_smpl24(tmp_path, longer) is None

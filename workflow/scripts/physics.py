@@ -42,9 +42,10 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
                 extra={"bout": wc.bout, "camset": wc.camset, "fps": manifest["fps"], "units": "m, rad, N, mm",
                        "config_hash": config_hash(settings), "frame": "world (the calibration's)",
                        "floor_frame": floor, "segments": len(plan)})
-    gt = read_ground_truth_smpl24(snakemake.params.ground_truth, fit) if snakemake.params.ground_truth else None
+    truth = read_ground_truth_smpl24(snakemake.params.ground_truth, fit) if snakemake.params.ground_truth else None
+    gt, gt_roles = truth if truth is not None else (None, None)
     segments_wall_s = result.timings_s.pop("wall_s", 0.0)  # the segment jobs' own wall time, summed
-    metrics = physics_metrics(result, model, fit, gt, segments_wall_s + time.perf_counter() - start)
+    metrics = physics_metrics(result, model, fit, gt, segments_wall_s + time.perf_counter() - start, gt_roles)
     metrics["segments"] = {"count": len(plan), "overlap_frames": plan.overlap_frames}
     metrics["floor"] = {**floor, **{key: ground.get(key) for key in (
         "normal", "offset_m", "tilt_deg", "inlier_fraction", "residual_mm", "inconsistent_persons", "warnings")}}

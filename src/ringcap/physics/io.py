@@ -10,7 +10,8 @@ import pyarrow.parquet as pq
 
 from ringcap.errors import StageError
 from ringcap.io.atomic import atomic_path
-from ringcap.io.ground_truth import KIND_JOINTS3D, fixed_list_to_numpy, read_ground_truth
+from ringcap.io.ground_truth import (IN_RING, KIND_JOINTS3D, ROLE_BOXER, fixed_list_to_numpy, read_ground_truth,
+                                    roles_of)
 from ringcap.io.tables import ROLE_COLUMN, role_map
 from ringcap.physics.mpc import PhysicsResult
 from ringcap.physics.reference import SmplSequence
@@ -30,25 +31,32 @@ def read_fit_roles(path: str | os.PathLike[str]) -> dict[int, str] | None:
     return role_map(pq.read_table(path, columns=["person_id", ROLE_COLUMN.name]))
 
 
-def read_ground_truth_smpl24(directory: str | os.PathLike[str], fit: SmplSequence) -> np.ndarray | None:
-    """True SMPL-24 joints (G, T, 24, 3) m of every true person on the fit's frames, in the truth's person order
-    (``joints3d.parquet`` of ringcap.synth), or None when the truth lacks one of the fit's frames. The fit's persons
-    are matched to these by :func:`ringcap.eval.person_mapping` where they are scored (the pipeline's person ids
-    need not be the truth's boxer indices)."""
-    table = read_ground_truth(Path(directory) / "joints3d.parquet", KIND_JOINTS3D)
+def read_ground_truth_smpl24(directory: str | os.PathLike[str], fit: SmplSequence,
+                             roles: tuple[str, ...] = IN_RING
+                             ) -> tuple[np.ndarray, tuple[str, ...]] | None:
+    """True SMPL-24 joints (G, T, 24, 3) m on the fit's frames of every true person whose role is in ``roles`` (the
+    boxers and the referee: people outside the ropes are not reconstructed), in the truth's person order, and each
+    one's role (G,) (``joints3d.parquet`` of ringcap.synth); None when the truth lacks one of the fit's frames for
+    a boxer. The fit's persons are matched to these by :func:`ringcap.eval.person_mapping` where they are scored
+    (the pipeline's person ids need not be the truth's indices). A referee the truth has on only some of the fit's
+    frames is NaN on the others."""
+    table = read_ground_truth(Path(directory) / "joints3d.parquet", KIND_JOINTS3D, roles=roles)
     frames = table["frame"].to_numpy().astype(np.int64)
     persons = table["person"].to_numpy().astype(np.int64)
+    role_of_row = roles_of(table)
     joints = fixed_list_to_numpy(table["smpl24_m"], (24, 3))
-    true_ids = np.unique(persons)
+    true_ids, first = np.unique(persons, return_index=True)
     lookup = {(int(p), int(f)): i for i, (p, f) in enumerate(zip(persons, frames))}
     out = np.full((len(true_ids), fit.n_frames, 24, 3), np.nan)
     for g, pid in enumerate(true_ids):
         for t, f in enumerate(fit.frames):
             i = lookup.get((int(pid), int(f)))
             if i is None:
-                return None
+                if role_of_row[first[g]] == ROLE_BOXER:
+                    return None
+                continue
             out[g, t] = joints[i]
-    return out
+    return out, tuple(str(role_of_row[i]) for i in first)
 
 
 _SEGMENT_ARRAYS = ("frames", "person_ids", "qpos", "qvel", "ctrl", "joints", "capsules", "radii", "residual_force_n",

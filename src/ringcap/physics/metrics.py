@@ -6,12 +6,14 @@ foot boxes as capsules) with :mod:`ringcap.eval`, so their plausibility figures 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from ringcap.eval import (accel_error_mm_s2, floor_penetration_mm, foot_skating_mm, interpenetration_depth_mm, mpjpe_mm,
                           person_mapping)
+from ringcap.io.ground_truth import ROLE_BOXER
 from ringcap.physics.frame import result_in_frame, sequence_in_frame
 from ringcap.physics.humanoid import HumanoidModel
 from ringcap.physics.kinematics import forward_bodies
@@ -141,15 +143,19 @@ def _figures(result: PhysicsResult, kin_joints: np.ndarray, kin_caps: np.ndarray
 
 
 def physics_metrics(result: PhysicsResult, model: HumanoidModel, fit: SmplSequence,
-                    gt_joints: np.ndarray | None = None, seconds: float | None = None) -> dict[str, Any]:
+                    gt_joints: np.ndarray | None = None, seconds: float | None = None,
+                    gt_roles: Sequence[str] | None = None) -> dict[str, Any]:
     """Metrics of the simulated motion against the kinematic fit (and ground-truth joints (G, T, 24, 3) m on the
     same frames when given, any person order: persons are matched on the kinematic fit), over the frames where
     each person is present (``fit.present``), overall and per person (``per_person``, keyed by person id);
     ``seconds`` is the stage's run time when known. Smoothness: ``jitter_mm_s3`` / ``kinematic_jitter_mm_s3``
     (mean joint jerk, :func:`jitter_mm_s3`); with the truth also ``accel_error_mm_s2`` /
     ``kinematic_accel_error_mm_s2`` (mean joint acceleration error, ``ringcap.eval.accel_error_mm_s2``) and the
-    truth's own ``truth_jitter_mm_s3``. Floor, skate and contact figures are measured in the floor
-    frame of the simulation (``result.world_to_floor``; floor z = 0), distances between joints are frame-free."""
+    truth's own ``truth_jitter_mm_s3``. ``gt_roles`` (G,): each true person's role (None: all boxers); the
+    overall figures against the truth are the boxers', every matched person (the referee too) has his own in
+    ``per_person``, and where the truth has more than boxers ``per_role`` holds each role's. Floor, skate and
+    contact figures are measured in the floor frame of the simulation (``result.world_to_floor``; floor z = 0),
+    distances between joints are frame-free."""
     w2f = result.world_to_floor if result.world_to_floor is not None else np.eye(4)
     pelvis = np.stack([p.rest_joints[0] for p in model.persons])
     floor_result = result_in_frame(result, w2f)
@@ -164,24 +170,29 @@ def physics_metrics(result: PhysicsResult, model: HumanoidModel, fit: SmplSequen
     per_person = {str(int(pid)): _figures(floor_result, kin_joints, kin_caps, present, [k])
                   for k, pid in enumerate(result.person_ids)}
     if gt_joints is not None:
+        roles = np.asarray(gt_roles if gt_roles is not None else [ROLE_BOXER] * len(gt_joints), dtype=object)
+        if len(roles) != len(gt_joints):
+            raise ValueError(f"{len(roles)} roles for {len(gt_joints)} true persons")
         kin_world = _masked(kinematic_bodies(model, fit)[0], present)
-        mapping = person_mapping(kin_world.transpose(1, 0, 2, 3), gt_joints.transpose(1, 0, 2, 3))
-        mine = sorted(mapping)
-        truth = gt_joints[[mapping[k] for k in mine]]
         sim_world = _masked(result.joints, present)
-        out["mpjpe_mm"] = float(mpjpe_mm(sim_world[mine], truth))
-        out["kinematic_mpjpe_mm"] = float(mpjpe_mm(kin_world[mine], truth))
-        out["accel_error_mm_s2"] = _accel_error(sim_world[mine], truth, result.fps)
-        out["kinematic_accel_error_mm_s2"] = _accel_error(kin_world[mine], truth, result.fps)
-        out["truth_jitter_mm_s3"] = jitter_mm_s3(_masked(truth, present[mine]), result.fps)
-        for k in mine:
-            pp = per_person[str(int(result.person_ids[k]))]
-            gt_k = gt_joints[mapping[k]][None]
-            pp["mpjpe_mm"] = float(mpjpe_mm(sim_world[k], gt_k[0]))
-            pp["kinematic_mpjpe_mm"] = float(mpjpe_mm(kin_world[k], gt_k[0]))
-            pp["accel_error_mm_s2"] = _accel_error(sim_world[k][None], gt_k, result.fps)
-            pp["kinematic_accel_error_mm_s2"] = _accel_error(kin_world[k][None], gt_k, result.fps)
-            pp["truth_jitter_mm_s3"] = jitter_mm_s3(_masked(gt_k, present[[k]]), result.fps)
+        mapping = person_mapping(kin_world.transpose(1, 0, 2, 3), gt_joints.transpose(1, 0, 2, 3))
+
+        def against_truth(mine: list[int]) -> dict[str, float]:
+            truth = gt_joints[[mapping[k] for k in mine]]
+            return {"mpjpe_mm": float(mpjpe_mm(sim_world[mine], truth)),
+                    "kinematic_mpjpe_mm": float(mpjpe_mm(kin_world[mine], truth)),
+                    "accel_error_mm_s2": _accel_error(sim_world[mine], truth, result.fps),
+                    "kinematic_accel_error_mm_s2": _accel_error(kin_world[mine], truth, result.fps),
+                    "truth_jitter_mm_s3": jitter_mm_s3(_masked(truth, present[mine]), result.fps)}
+
+        boxers = sorted(k for k, g in mapping.items() if roles[g] == ROLE_BOXER)
+        if boxers:
+            out.update(against_truth(boxers))
+        for k in sorted(mapping):
+            per_person[str(int(result.person_ids[k]))].update(against_truth([k]))
+        if (roles != ROLE_BOXER).any():
+            out["per_role"] = {role: {**against_truth(mine), "persons": len(mine)} for role in dict.fromkeys(roles)
+                               if (mine := sorted(k for k, g in mapping.items() if roles[g] == role))}
     out["per_person"] = per_person
     if seconds is not None:
         out["seconds"] = float(seconds)
