@@ -460,6 +460,22 @@ def test_fit_table_round_trip_and_metrics_against_itself(body):
     assert m["triangulated_mpjpe_mm"] == pytest.approx(np.sqrt(3) * 10, rel=1e-6)
     assert m["residual_to_triangulated_mm"] == pytest.approx(np.sqrt(3) * 10, rel=1e-6)
     assert set(fit_metrics(fit, None, None, body, tri)) == {"persons", "frames", "residual_to_triangulated_mm"}
+    assert "per_role" not in m
+
+    # True person 0 (fitted person 5) is the referee, his truth 20 mm along x from the fit: the overall figures
+    # are the boxer's (exact), the referee's are his own.
+    role = np.where(persons == 0, "referee", "boxer")
+    shift = np.where(persons == 0, 0.02, 0.0)[:, None]
+    joints_ref = gt.joints3d_table(frames, persons, j24.reshape(-1, 24, 3) + shift[:, None] * [1, 0, 0],
+                                   c17.reshape(-1, 17, 3) + shift[:, None] * [1, 0, 0], role)
+    smpl_ref = gt.smpl_table(frames, persons, np.nan_to_num(go).reshape(-1, 3), np.nan_to_num(bp).reshape(-1, 23, 3),
+                             np.nan_to_num(tr).reshape(-1, 3) + shift * [1, 0, 0], np.tile(betas, (t, 1)),
+                             np.full(t * p, "guard"), np.zeros((t * p, 2), bool), np.zeros(t * p, bool), role)
+    r = fit_metrics(fit, smpl_ref, joints_ref, body, tri, fps_hz=30.0)
+    assert r["mpjpe_mm"] == pytest.approx(0.0, abs=1e-6) and r["pve_mm"] == pytest.approx(0.0, abs=1e-3)
+    referee = r["per_role"]["referee"]
+    assert referee["mpjpe_mm"] == pytest.approx(20.0, abs=1e-6) and referee["pve_mm"] == pytest.approx(20.0, abs=1e-3)
+    assert referee["true_persons"] == 1 and r["per_role"]["boxer"]["mpjpe_mm"] == pytest.approx(0.0, abs=1e-6)
 
 
 # ---- diagnostics ----

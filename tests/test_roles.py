@@ -173,7 +173,7 @@ def _reconstruct(root, n_in_ring: int, referees: int) -> dict:
     return triangulation_metrics(joints, read_ground_truth_joints(root / "ground_truth", roles=None))
 
 
-def _triangulate_with_roles(root, n_persons: int, referees: int, ring: bool = False):
+def _triangulate_with_roles(root, n_persons: int | None, referees: int, ring: bool = False):
     """As :func:`_reconstruct`, to the joints with roles (with ``ring``, the referee chosen among the persons
     inside the ring first, as the workflow does) -> (joints, rig)."""
     from ringcap.triangulate.ring import RoleSettings, outside_ring, ring_centre
@@ -349,13 +349,15 @@ def test_ring_settings_match_the_schema_and_reject_bad_values():
         RoleSettings(ring_centre_m=(1.0, 2.0))  # type: ignore[arg-type]
 
 
-def test_everyone_associated_ends_with_nobody_outside_the_ropes_in_the_joints(refereed_bout):
-    """The rendered bout's 2D of everyone in view, the association asked for more persons than the ring holds: the
-    people outside the ropes it keeps are named ``other`` and dropped; with ``keep_outside`` they stay."""
+@pytest.mark.parametrize("n_persons", [5, None])
+def test_everyone_associated_ends_with_nobody_outside_the_ropes_in_the_joints(refereed_bout, n_persons):
+    """The rendered bout's 2D of everyone in view, the association asked for more persons than the ring holds (5),
+    or for every plausible track (None: config ``association.n_persons: all``): the people outside the ropes it
+    keeps are named ``other`` and dropped; with ``keep_outside`` they stay."""
     from ringcap.triangulate.metrics import read_ground_truth_joints
     from ringcap.triangulate.ring import RoleSettings, drop_outside, ring_centre
 
-    joints, rig = _triangulate_with_roles(refereed_bout, 5, 1, ring=True)
+    joints, rig = _triangulate_with_roles(refereed_bout, n_persons, 1, ring=True)
     truth = read_ground_truth_joints(refereed_bout / "ground_truth", roles=None)
     everyone = triangulation_metrics(joints, truth)
     assert everyone["per_role"]["outside_persons"] >= 1  # the association kept someone from outside

@@ -130,6 +130,14 @@ def test_command_line_config_strings_are_coerced_by_the_schema():
     assert config["physics"]["floor_z_m"] == -0.13
     assert config["physics"]["humanoid"] is not None  # the rest of the section is kept (and defaults filled)
     assert config["association"]["n_persons"] == 3 and config["association"]["max_floor_clearance_m"] is None
+    for value, expected in (("all", "all"), ("null", None)):  # every plausible track; the sheet's count
+        update_config(config, parse_config([f"association={{n_persons: {value}}}"]))
+        assert validate_config(config, CONFIG_SCHEMA)["association"]["n_persons"] == expected
+    for wrong in ("everyone", "0"):
+        update_config(config, parse_config([f"association={{n_persons: {wrong}}}"]))
+        with pytest.raises(ConfigError, match="config key 'association.n_persons'"):
+            validate_config(config, CONFIG_SCHEMA)
+    update_config(config, parse_config(["association={n_persons: 3}"]))
     assert config["triangulation"]["use_ekf"] is False
     assert config["triangulation"]["trajectory"]["smoothing_cutoff_hz"] == 6.0
     assert config["pose2d"]["input_hw"] == [128, 96]

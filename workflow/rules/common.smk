@@ -107,10 +107,13 @@ def camset_keypoints(wildcards):
 
 
 def association_settings(bout):
-    """The config's association section, with the sheet's persons in the ring where the config leaves it open."""
+    """The config's association section, with the sheet's persons in the ring where the config leaves it open
+    (``n_persons: all`` keeps every plausible track: the library's None)."""
     settings = dict(config["association"])
     if settings.get("n_persons") is None:
         settings["n_persons"] = BOUTS[bout].n_in_ring  # boxers and referees
+    elif settings["n_persons"] == "all":
+        settings["n_persons"] = None
     return settings
 
 

@@ -227,11 +227,12 @@ properties:
         type: number
         default: 80.0
       n_persons:
-        description: Persons expected; null keeps every plausible track (the workflow passes the sheet's n_boxers + referees
-          when null).
-        type:
-        - integer
-        - 'null'
+        description: Persons kept, count; null (the default) = the sheet's n_boxers + referees; all = every plausible
+          track (the people outside the ropes too, for the ring's extent to drop, roles.ring_half_width_m), when the
+          crowd's size is not known.
+        type: [integer, 'null', string]
+        minimum: 1
+        pattern: '^all$'
         default: null
       min_track_frames:
         description: Tracks triangulated in fewer frames are dropped, frames.
@@ -385,7 +386,7 @@ properties:
       + ring_margin_m are dropped from the 3D tables and reported in stages.triangulate.roles; boxers and referees
       are never dropped. The ring is the disc of that radius (a calibration does not say how the ring's square is
       turned). Outside people reach the triangulation only where the association keeps them (association.n_persons
-      above the sheet's n_boxers + referees).
+      above the sheet's n_boxers + referees, or all).
     properties:
       ring_half_width_m:
         description: Half the ring's width inside the ropes, m.

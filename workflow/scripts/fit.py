@@ -38,8 +38,10 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
                        "config_hash": config_hash(snakemake.params.settings)})
     keypoints, association = read_camera_set(snakemake.input.keypoints), read_association(snakemake.input.association)
     truth = Path(snakemake.params.ground_truth) if snakemake.params.ground_truth else None
-    tables = ((gt.read_ground_truth(truth / "smpl.parquet", gt.KIND_SMPL),
-               gt.read_ground_truth(truth / "joints3d.parquet", gt.KIND_JOINTS3D)) if truth else (None, None))
+    # the boxers and the referee (scored per role), not the people outside the ropes
+    tables = ((gt.read_ground_truth(truth / "smpl.parquet", gt.KIND_SMPL, roles=gt.IN_RING),
+               gt.read_ground_truth(truth / "joints3d.parquet", gt.KIND_JOINTS3D, roles=gt.IN_RING))
+              if truth else (None, None))
     metrics = {**fit_metrics(fit, *tables, body, joints, fps_hz=manifest["fps"]),
                **fit_diagnostics(fit, joints, keypoints, association, rig, settings, bout=wc.bout),
                "segments": {"count": len(plan), "overlap_frames": plan.overlap_frames}}

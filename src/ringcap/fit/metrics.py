@@ -13,7 +13,7 @@ import torch
 from ringcap.body import BodyModel, BodyModelData
 from ringcap.errors import StageError
 from ringcap.eval import accel_error_mm_s2, mpjpe_mm, person_mapping
-from ringcap.io.ground_truth import fixed_list_to_numpy
+from ringcap.io.ground_truth import ROLE_BOXER, fixed_list_to_numpy, roles_of
 from ringcap.io.parquet import METADATA_KEY
 from ringcap.fit.result import SMPLFit
 from ringcap.triangulate.stage import Joints3D
@@ -71,8 +71,10 @@ def fit_metrics(fit: SMPLFit, gt_smpl_table: pa.Table | None, gt_joints_table: p
     truth (``gt_smpl`` and ``gt_joints3d`` tables of :mod:`ringcap.io.ground_truth`): ``mpjpe_mm`` (fitted COCO17
     vs true COCO17), ``mpjpe_smpl24_mm``, ``pve_mm`` (mean vertex distance to the true mesh, i.e. the true SMPL
     parameters through ``body``), ``accel_error_mm_s2``, and the triangulation's ``triangulated_mpjpe_mm`` and
-    ``triangulated_accel_error_mm_s2``. Persons are matched to the truth as the triangulation's metrics do.
-    ``fps_hz`` defaults to the ``fps`` in the ground-truth table's metadata.
+    ``triangulated_accel_error_mm_s2``. Persons are matched to the truth as the triangulation's metrics do. These
+    are the boxers'; where the truth's tables hold other roles too (the referee: read them with
+    ``roles=IN_RING``), ``per_role`` holds the same figures per role. ``fps_hz`` defaults to the ``fps`` in the
+    ground-truth table's metadata.
     """
     tri = _on_frames(triangulated.frame, triangulated.points, fit.frame)
     p_tri = {int(p): i for i, p in enumerate(triangulated.person_id)}
@@ -95,20 +97,34 @@ def fit_metrics(fit: SMPLFit, gt_smpl_table: pa.Table | None, gt_joints_table: p
     fit17 = _on_frames(fit.frame, fit.joints_coco17, frames)
     fit24 = _on_frames(fit.frame, fit.joints_smpl24, frames)
     tri17 = _on_frames(triangulated.frame, triangulated.points, frames)
+    role = np.full(len(persons), ROLE_BOXER, dtype=object)  # each true person's role
+    role[np.searchsorted(persons, g_person)] = roles_of(rows)
     mapping = person_mapping(fit17, gt17)
     m17, m24 = np.full(gt17.shape, np.nan), np.full(gt24.shape, np.nan)
     for e, g in mapping.items():
         m17[:, g], m24[:, g] = fit17[:, e], fit24[:, e]
     mt17 = _matched(tri17, gt17)
-    out.update({
-        "mpjpe_mm": mpjpe_mm(m17, gt17),
-        "mpjpe_smpl24_mm": mpjpe_mm(m24, gt24),
-        "accel_error_mm_s2": accel_error_mm_s2(m17, gt17, fps),
-        "triangulated_mpjpe_mm": mpjpe_mm(mt17, gt17),
-        "triangulated_accel_error_mm_s2": accel_error_mm_s2(mt17, gt17, fps),
-    })
-    out["pve_mm"] = _pve_mm(fit, gt_smpl_table, body, mapping, persons)
-    return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in out.items()}
+
+    def scores(of_role: str) -> dict[str, Any]:
+        g = role == of_role
+        return {"mpjpe_mm": mpjpe_mm(m17[:, g], gt17[:, g]),
+                "mpjpe_smpl24_mm": mpjpe_mm(m24[:, g], gt24[:, g]),
+                "accel_error_mm_s2": accel_error_mm_s2(m17[:, g], gt17[:, g], fps),
+                "triangulated_mpjpe_mm": mpjpe_mm(mt17[:, g], gt17[:, g]),
+                "triangulated_accel_error_mm_s2": accel_error_mm_s2(mt17[:, g], gt17[:, g], fps),
+                "pve_mm": _pve_mm(fit, gt_smpl_table, body, {e: k for e, k in mapping.items() if g[k]}, persons)}
+
+    # The overall figures are the boxers'; where the truth has more (a referee), each role has its own.
+    out.update(scores(ROLE_BOXER))
+    if (role != ROLE_BOXER).any():
+        out["per_role"] = {r: {**_finite(scores(r)), "true_persons": int((role == r).sum())}
+                           for r in dict.fromkeys(role.tolist())}
+    return _finite(out)
+
+
+def _finite(figures: dict[str, Any]) -> dict[str, Any]:
+    """NaN figures (nothing to measure) as None, for the JSON."""
+    return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in figures.items()}
 
 
 def _pve_mm(fit: SMPLFit, gt_smpl_table: pa.Table, body: BodyModelData, mapping: dict[int, int],

@@ -253,12 +253,14 @@ def coerce_by_schema(value: Any, schema: Mapping[str, Any]) -> Any:
     Snakemake parses ``--config key=value`` with ``int``, ``float``, then YAML's BaseLoader, which keeps every
     scalar of a nested value a string (``physics={floor_z_m: -0.13}`` gives ``{'floor_z_m': '-0.13'}``); this
     undoes that by the schema's ``type`` (number, integer, boolean, null; lists of them), through ``properties``,
-    ``additionalProperties`` and ``items``. A string that spells none of the declared types is left for the
-    validator to refuse. (Snakemake itself refuses dotted keys such as ``physics.floor_z_m=-0.13``.)
+    ``additionalProperties`` and ``items``, in the order the schema lists the types (``[integer, 'null', string]``
+    takes "3" as 3 and "all" as "all"; ``[string, 'null']`` keeps every string). A string that spells none of the
+    declared types is left for the validator to refuse. (Snakemake itself refuses dotted keys such as
+    ``physics.floor_z_m=-0.13``.)
     """
     declared = schema.get("type")
     types = [declared] if isinstance(declared, str) else list(declared or [])
-    if isinstance(value, str) and types and "string" not in types:
+    if isinstance(value, str) and types:
         return _from_string(value, types)
     if isinstance(value, dict):
         props, extra = schema.get("properties", {}), schema.get("additionalProperties")
