@@ -45,12 +45,20 @@ def test_referees_column_adds_persons_in_the_ring(tmp_path):
     assert (bout.n_boxers, bout.referees, bout.n_in_ring) == (2, 1, 3)
 
 
+def test_ring_centre_column_is_a_point_in_metres(tmp_path):
+    bouts = load(tmp_path, [row(ring_centre="1.5,-2,0.13"), row(bout_id="b2")])
+    assert bouts["b1"].ring_centre_m == (1.5, -2.0, 0.13) and bouts["b2"].ring_centre_m is None
+
+
 @pytest.mark.parametrize("over, needle", [
     ({"fps": "fast"}, "row 1 (bout 'b1'), column 'fps'"),
     ({"fps": "-5"}, "column 'fps'"),
     ({"n_boxers": "0"}, "column 'n_boxers'"),
     ({"referees": "3"}, "column 'referees'"),
     ({"referees": "one"}, "column 'referees'"),
+    ({"ring_centre": "1,2"}, "column 'ring_centre'"),
+    ({"ring_centre": "a,b,c"}, "column 'ring_centre'"),
+    ({"ring_centre": "1.2.3,0,0"}, "column 'ring_centre': expected three finite numbers"),
     ({"source2d": "magic"}, "column 'source2d'"),
     ({"bout_id": "bad id!"}, "column 'bout_id'"),
     ({"cameras": "cam01"}, "column 'cameras': need at least two"),

@@ -117,6 +117,14 @@ def association_settings(bout):
     return settings
 
 
+def role_settings(bout):
+    """The config's roles section, with the sheet's ring centre where the bout's row gives one."""
+    settings = dict(config["roles"])
+    if BOUTS[bout].ring_centre_m is not None:
+        settings["ring_centre_m"] = list(BOUTS[bout].ring_centre_m)
+    return settings
+
+
 def ground_truth_inputs(wildcards):
     """The bout's ground truth (the synth directory for synthetic bouts), when it has one."""
     bout = BOUTS[wildcards.bout]

@@ -42,7 +42,7 @@ rule triangulate:
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
         n_boxers=lambda wc: BOUTS[wc.bout].n_boxers,  # the roles: which persons are boxers, which referees
         referees=lambda wc: BOUTS[wc.bout].referees,
-        roles=config["roles"],  # the ring's extent: people outside it dropped
+        roles=lambda wc: role_settings(wc.bout),  # the ring's extent: people outside it dropped
     log:
         "logs/triangulate/{bout}/{camset}.log",
     benchmark:

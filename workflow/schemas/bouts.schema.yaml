@@ -82,5 +82,13 @@ properties:
     description: >
       Optional floor of the bout in the calibration's world, m: `z=<m>` (a horizontal floor at that height) or a
       plane `nx,ny,nz,d` (n . x + d = 0). Empty: the ground stage estimates it from the standing feet.
+  ring_centre:
+    type: string
+    default: ""
+    pattern: "^(|([-+]?[0-9.]+([eE][-+]?[0-9]+)?,){2}[-+]?[0-9.]+([eE][-+]?[0-9]+)?)$"
+    description: >
+      Optional centre of the ring in the calibration's world, m: `x,y,z` (a point on the canvas under the ring's
+      middle, or any point on the vertical through it). Empty: config `roles.ring_centre_m`, else the point nearest
+      all the bout's cameras' optical axes. People of role `other` beyond the ring's extent from it are dropped.
 required: [bout_id, cameras, calibration, fps]
 additionalProperties: false

@@ -42,6 +42,7 @@ class Bout:
     row: int  # 1-based row in the sheet, for messages
     floor: str | None = None  # the floor in the calibration's world: `z=<m>` or `nx,ny,nz,d` (ringcap.ground)
     referees: int = 0  # referees in the ring, reconstructed beside the boxers
+    ring_centre_m: tuple[float, float, float] | None = None  # in the calibration's world (ringcap.triangulate.ring)
 
     @property
     def n_in_ring(self) -> int:
@@ -199,7 +200,21 @@ def _make_bout(record: dict[str, Any], row: int, label: str, camera_sets: Mappin
         frame_offsets=_offsets(record["frame_offsets"], cameras, f"{label}, column 'frame_offsets'"),
         n_boxers=int(record["n_boxers"]), ground_truth=record["ground_truth"] or None, camera_sets=sets, row=row,
         floor=record.get("floor") or None, referees=int(record.get("referees") or 0),
+        ring_centre_m=_point(record.get("ring_centre") or "", f"{label}, column 'ring_centre'"),
     )
+
+
+def _point(text: str, where: str) -> tuple[float, float, float] | None:
+    """``x,y,z`` (m) -> a point, "" -> None; the schema's pattern has checked the shape, this the values."""
+    if not text:
+        return None
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise ConfigError(f"{where}: expected three finite numbers x,y,z in metres, got {text!r}")
+    return values[0], values[1], values[2]
 
 
 def validate_config(config: dict[str, Any], schema: Mapping[str, Any]) -> dict[str, Any]:
