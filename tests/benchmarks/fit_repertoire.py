@@ -25,7 +25,22 @@ per bout and prior, from ``results/fit/{bout}/all.metrics.json``: the fit's ``mp
 A ``--workdir`` that holds an earlier run is reused (Snakemake re-runs only what changed). The 2D noise is drawn per
 bout and camera (``stable_seed(bout, camera)``), so the two bouts' noise draws differ, but not its model.
 
-Measured: see the end of this docstring.
+Measured (18 December 2026, a shared 2-core machine beside other helpers' jobs, load 2-3; 4 s, 30 fps, 4 cameras
+320x240, ``--priors boxing,mixed``, ``--cores 2``), fit ``mpjpe_mm`` / ``mpjpe_smpl24_mm`` / ``pve_mm`` /
+``triangulated_mpjpe_mm``, mm (gen-box: general - boxing):
+
+    seed prior   boxing bout               general bout              gen-box
+    1    boxing  30.0 / 35.1 / 38.3 / 45.3  28.7 / 35.6 / 39.1 / 44.1  -1.4 / +0.5 / +0.8 / -1.3
+    1    mixed   30.2 / 35.3 / 38.1 / 45.3  28.8 / 36.7 / 41.4 / 44.1  -1.4 / +1.4 / +3.3 / -1.3
+    2    boxing  28.5 / 34.3 / 36.9 / 42.7  27.0 / 29.8 / 30.0 / 41.3  -1.6 / -4.5 / -6.9 / -1.4
+    2    mixed   28.6 / 34.1 / 36.4 / 42.7  27.1 / 30.0 / 30.1 / 41.3  -1.5 / -4.1 / -6.3 / -1.4
+
+So the general bout fits within 5 mm of the boxing bout with either prior (1.4-1.6 mm better). The prior moves the
+fit's MPJPE by 0.1-0.2 mm here: every joint is triangulated from 3.4-3.6 views on average and the 3D term dominates;
+the general bout's fit is better by about what its triangulation is (-1.3 / -1.4 mm; its people stand 1.6x further
+apart). Wall time: 418 / 437 s to the fit with the boxing prior (synth ~95 s per bout), 102 / 202 s for the
+mixed prior's re-fit. The 2D jitter (``noise2d.jitter_px`` 2 px) weighs twice as much in metres at 320x240 as at the
+demo's 640x480.
 """
 
 from __future__ import annotations
