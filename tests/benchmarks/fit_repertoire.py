@@ -36,11 +36,12 @@ Measured (18 December 2026, a shared 2-core machine beside other helpers' jobs, 
     2    mixed   28.6 / 34.1 / 36.4 / 42.7  27.1 / 30.0 / 30.1 / 41.3  -1.5 / -4.1 / -6.3 / -1.4
 
 So the general bout fits within 5 mm of the boxing bout with either prior (1.4-1.6 mm better). The prior moves the
-fit's MPJPE by 0.1-0.2 mm here: every joint is triangulated from 3.4-3.6 views on average and the 3D term dominates;
-the general bout's fit is better by about what its triangulation is (-1.3 / -1.4 mm; its people stand 1.6x further
-apart). Wall time: 418 / 437 s to the fit with the boxing prior (synth ~95 s per bout), 102 / 202 s for the
-mixed prior's re-fit. The 2D jitter (``noise2d.jitter_px`` 2 px) weighs twice as much in metres at 320x240 as at the
-demo's 640x480.
+fit's MPJPE by 0.1-0.2 mm here: a person's joints have 3.4-3.6 views on average and the data terms make ~94-99 % of
+the loss (seed 1, shape pass, last stage: GMM + VPoser 1.3 % of the boxing bout's, 6.1 % of the general bout's with
+the boxing prior, 3.1 % with the mixed one); the general bout's fit is better by about what its triangulation is
+(-1.3 / -1.4 mm; its people stand 1.6x further apart). Wall time: 418 / 437 s to the fit with the boxing prior
+(synth ~95 s per bout), 102 / 202 s for the mixed prior's re-fit. The 2D jitter (``noise2d.jitter_px`` 2 px) weighs
+twice as much in metres at 320x240 as at the demo's 640x480.
 """
 
 from __future__ import annotations
