@@ -205,6 +205,42 @@ def test_vposer_term_is_minimal_where_the_latent_is_zero():
     assert all(loss_vposer(vposer, p) > 1e-6 for p in _perturbations(truth))
 
 
+def test_saturated_priors_shape_the_poses_they_know_and_let_go_of_the_others():
+    from ringcap.fit.losses import saturate
+
+    x = torch.tensor([0.0, 1.0, 100.0, 1e6], dtype=torch.float64)
+    assert torch.equal(saturate(x, None), x)
+    sat = saturate(x, 100.0)
+    assert sat[0] == 0.0 and sat[1] == pytest.approx(1.0, rel=0.011) and sat[2] == pytest.approx(50.0)
+    assert sat[3] < 100.0  # bounded by the scale
+    d = 69
+    mean = RNG.normal(0, 0.2, size=d)
+    prior = GaussianMixturePrior(mean[None], np.eye(d)[None] * 0.01, np.ones(1))
+    floor = -float(torch.logsumexp(prior.log_norm, 0))
+    at_mode = torch.as_tensor(mean.reshape(1, 1, 23, 3))
+    # at the mode the likelihood is the floor: the saturated term is the plain one
+    assert loss_gmm(prior, at_mode, 50.0).item() == pytest.approx(loss_gmm(prior, at_mode).item(), abs=1e-9)
+    assert loss_gmm(prior, at_mode).item() == pytest.approx(floor, abs=1e-9)
+    far = (at_mode + 2.0).requires_grad_(True)  # 2 rad off every axis: ~4e4 nats above the floor
+    plain = loss_gmm(prior, far)
+    capped = loss_gmm(prior, far, 50.0)
+    assert plain.item() - floor > 1e4 and capped.item() - floor < 50.0
+    g_plain = torch.autograd.grad(plain, far)[0].norm()
+    g_capped = torch.autograd.grad(capped, far)[0].norm()
+    excess = plain.item() - floor
+    assert (g_capped / g_plain).item() == pytest.approx((50.0 / (50.0 + excess)) ** 2, rel=1e-6)
+    near = (at_mode + 0.01).requires_grad_(True)  # barely off the mode: nearly the plain pull
+    ratio = (torch.autograd.grad(loss_gmm(prior, near, 50.0), near)[0].norm()
+             / torch.autograd.grad(loss_gmm(prior, near), near)[0].norm())
+    assert 0.95 < ratio.item() <= 1.0
+    torch.manual_seed(0)
+    vposer = VPoser(16, 4).double().eval()
+    pose = torch.as_tensor(RNG.normal(0, 3.0, size=(1, 2, 23, 3)))
+    assert loss_vposer(vposer, pose, 0.1).item() < 0.1 < loss_vposer(vposer, pose).item()  # a mean of frames < 0.1
+    with pytest.raises(ConfigError, match="gmm_saturation_nats"):
+        FitSettings(gmm_saturation_nats=0.0)
+
+
 # ---- losses: gradients ----
 
 def test_loss_gradients_pass_gradcheck_in_float64():
@@ -227,9 +263,11 @@ def test_loss_gradients_pass_gradcheck_in_float64():
     gmm = GaussianMixturePrior(RNG.normal(0, 0.2, size=(2, 69)), a @ a.transpose(0, 2, 1) / 69 + 0.1 * np.eye(69),
                                np.array([0.3, 0.7]))
     assert torch.autograd.gradcheck(lambda p: loss_gmm(gmm, p), (body_pose,))
+    assert torch.autograd.gradcheck(lambda p: loss_gmm(gmm, p, 30.0), (body_pose,))
     torch.manual_seed(0)
     vposer = VPoser(8, 4).double().eval()
     assert torch.autograd.gradcheck(lambda p: loss_vposer(vposer, p), (body_pose,))
+    assert torch.autograd.gradcheck(lambda p: loss_vposer(vposer, p, 5.0), (body_pose,))
     assert torch.autograd.gradcheck(lambda p: loss_reg_pose(p), (body_pose,))
 
 

@@ -1163,6 +1163,20 @@ properties:
         description: Geman-McClure scale of the 2D term, px (reference px, see reference_px_per_m).
         type: number
         default: 20.0
+      gmm_saturation_nats:
+        description: null (the default) = the GMM prior as the poster has it; c = each frame's GMM negative
+          log-likelihood above the mixture's floor passes through c x / (c + x), so that the prior shapes the poses
+          it knows and stops pulling a pose far outside them (the evidence then decides), nats. The demo's fitted
+          poses sit at a median 107 nats, the Pose2Sim bystander's at 3900 (boxing prior).
+        type: [number, 'null']
+        exclusiveMinimum: 0
+        default: null
+      vposer_saturation:
+        description: As gmm_saturation_nats, for each frame's VPoser ||z||^2 (demo median 20, Pose2Sim bystander
+          1200); null = off.
+        type: [number, 'null']
+        exclusiveMinimum: 0
+        default: null
       min_confidence_2d:
         description: 2D keypoints below this confidence are ignored.
         type: number

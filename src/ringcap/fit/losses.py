@@ -95,16 +95,33 @@ def loss_accel(vertices: torch.Tensor, vertex_scale: float = 1.0) -> torch.Tenso
     return vertex_scale * (d2 * d2).sum() / vertices.shape[1]
 
 
-def loss_gmm(prior: GaussianMixturePrior, body_pose: torch.Tensor) -> torch.Tensor:
+def saturate(value: torch.Tensor, scale: float | None) -> torch.Tensor:
+    """Geman-McClure saturation of a non-negative penalty: (...) x -> c x / (c + x) with c = ``scale`` (None: x).
+
+    Equal to x to first order where x << c, bounded by c: a prior evaluated through it still shapes the poses it
+    knows but stops pulling, with a gradient falling as (c / (c + x))^2, a pose far outside what it was trained on,
+    which the evidence then decides."""
+    return value if scale is None else scale * value / (scale + value)
+
+
+def loss_gmm(prior: GaussianMixturePrior, body_pose: torch.Tensor, saturation_nats: float | None = None
+             ) -> torch.Tensor:
     """L_GMM = 1/N sum_i GMM(theta_i): body_pose (P, T, 23, 3) rad -> scalar nats (sum over persons of the mean
-    over frames of the mixture's negative log-likelihood)."""
+    over frames of the mixture's negative log-likelihood). With ``saturation_nats`` each frame's likelihood above
+    the mixture's floor (-log sum_k of its components' peak densities, so that it is >= 0) passes through
+    :func:`saturate` first (the floor added back: the same value as without it near the mixture's modes)."""
     p, t = body_pose.shape[:2]
-    return prior.negative_log_likelihood(body_pose.reshape(p * t, -1)).sum() / t
+    nll = prior.negative_log_likelihood(body_pose.reshape(p * t, -1))
+    if saturation_nats is not None:
+        floor = -torch.logsumexp(prior.log_norm.to(nll.dtype), 0)
+        nll = floor + saturate(nll - floor, saturation_nats)
+    return nll.sum() / t
 
 
-def loss_vposer(vposer: VPoser, body_pose: torch.Tensor) -> torch.Tensor:
+def loss_vposer(vposer: VPoser, body_pose: torch.Tensor, saturation: float | None = None) -> torch.Tensor:
     """L_VPoser = 1/N sum_i ||z(theta_i)||^2: body_pose (P, T, 23, 3) rad (VPoser reads joints 1..21) -> scalar
-    (sum over persons of the mean over frames; z is the encoder's mean)."""
+    (sum over persons of the mean over frames; z is the encoder's mean), each frame's ||z||^2 through
+    :func:`saturate` with ``saturation``."""
     p, t = body_pose.shape[:2]
     z = vposer.encode_mean(body_pose[:, :, : vposer.num_joints].reshape(p * t, -1))
-    return (z * z).sum() / t
+    return saturate((z * z).sum(-1), saturation).sum() / t

@@ -87,9 +87,9 @@ def objective_terms(body: FitBody, priors: Priors, data: dict[str, torch.Tensor]
     terms["reg_pose"] = prior * weights.reg_pose * loss_reg_pose(bp)
     terms["reg_shape"] = prior * weights.reg_shape * loss_reg_shape(betas)
     if weights.gmm > 0:
-        terms["gmm"] = prior * weights.gmm * loss_gmm(priors.gmm, bp)
+        terms["gmm"] = prior * weights.gmm * loss_gmm(priors.gmm, bp, settings.gmm_saturation_nats)
     if weights.vposer > 0:
-        terms["vposer"] = prior * weights.vposer * loss_vposer(priors.vposer, bp)
+        terms["vposer"] = prior * weights.vposer * loss_vposer(priors.vposer, bp, settings.vposer_saturation)
     w_smooth, w_accel = weights.smooth * stage.smooth_scale, weights.accel * stage.smooth_scale
     if smooth and (w_smooth > 0 and t > 1 or w_accel > 0 and t > 2):
         vertices = place(out.vertices[:, : body.n_smooth])

@@ -96,6 +96,10 @@ class FitSettings:
     weights: w1..w6 (:class:`LossWeights`).
     stages: the LBFGS schedule, run in order, each a :class:`FitStage` (as mappings in the config).
     gm_sigma_px: Geman-McClure scale sigma of the 2D term, px (reference px, see reference_px_per_m).
+    gmm_saturation_nats / vposer_saturation: None (the default) = the priors as the poster has them; a number c =
+        each frame's GMM negative log-likelihood above the mixture's floor (nats) / VPoser ||z||^2 passes through
+        c x / (c + x) (:func:`ringcap.fit.losses.saturate`): the prior shapes the poses it knows and stops pulling
+        a pose far outside them, which the evidence then decides.
     reference_px_per_m: the 2D term's weight and sigma are per px of a view that images 1 m at the person as
         this many px (the synthetic 640x480 ring rig's scale); each view's residuals are rescaled from its own
         f / depth, so that the 2D-3D balance does not depend on image resolution or distance. None: raw px.
@@ -127,6 +131,8 @@ class FitSettings:
     weights: LossWeights = field(default_factory=LossWeights)
     stages: tuple[FitStage, ...] = DEFAULT_STAGES
     gm_sigma_px: float = 20.0
+    gmm_saturation_nats: float | None = None
+    vposer_saturation: float | None = None
     reference_px_per_m: float | None = 85.0
     min_confidence_2d: float = 0.2
     confidence_triangulated: float = 1.0
@@ -152,6 +158,10 @@ class FitSettings:
             raise ConfigError(f"fit.num_betas must be >= 0, got {self.num_betas}")
         if self.reference_px_per_m is not None and not self.reference_px_per_m > 0:
             raise ConfigError(f"fit.reference_px_per_m must be > 0 or null, got {self.reference_px_per_m}")
+        for name in ("gmm_saturation_nats", "vposer_saturation"):
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                raise ConfigError(f"fit.{name} must be > 0 or null, got {value}")
         if not self.gm_sigma_px > 0:
             raise ConfigError(f"fit.gm_sigma_px must be > 0, got {self.gm_sigma_px}")
         for name in ("min_confidence_2d", "confidence_triangulated", "confidence_spline", "confidence_ekf"):
