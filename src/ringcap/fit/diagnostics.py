@@ -143,12 +143,17 @@ def fit_diagnostics(fit: SMPLFit, triangulated: Joints3D, keypoints: Keypoints2D
             "cameras": list(rig.names)}
 
 
+def _bone_lengths(joints: np.ndarray) -> list[np.ndarray]:
+    """(T, 17, 3) m -> each COCO17 bone's lengths (m) over the frames that see both its ends."""
+    a, b = (np.array(x) for x in zip(*COCO17_BONES))
+    length = np.linalg.norm(joints[:, a] - joints[:, b], axis=-1)  # (T, n_bones), NaN where an end is missing
+    return [col[np.isfinite(col)] for col in length.T]
+
+
 def _bone_std_mm(joints: np.ndarray) -> float:
     """(T, 17, 3) m -> mean over COCO17 bones of the bone length's standard deviation over frames, mm (NaN if no
     bone is seen in two frames)."""
-    a, b = (np.array(x) for x in zip(*COCO17_BONES))
-    length = np.linalg.norm(joints[:, a] - joints[:, b], axis=-1)  # (T, n_bones)
-    stds = [np.std(col[np.isfinite(col)]) for col in length.T if np.isfinite(col).sum() >= 2]
+    stds = [np.std(seen) for seen in _bone_lengths(joints) if len(seen) >= 2]
     return float(np.mean(stds)) * 1000.0 if stds else float("nan")
 
 
@@ -164,9 +169,7 @@ def bone_noise_mm(joints: np.ndarray) -> float:
     error against the truth). A keypoint that is not a fixed body point (a detector's shoulder rides up with the arm)
     adds its own variation, counted here as noise because no body of constant bones can follow it either.
     """
-    a, b = (np.array(x) for x in zip(*COCO17_BONES))
-    length = np.linalg.norm(joints[:, a] - joints[:, b], axis=-1)  # (T, n_bones) m, NaN where an end is missing
-    var = [np.var(col[np.isfinite(col)]) for col in length.T if np.isfinite(col).sum() >= MIN_BONE_FRAMES]
+    var = [np.var(seen) for seen in _bone_lengths(joints) if len(seen) >= MIN_BONE_FRAMES]
     if not var:
         return float("nan")
     return float(MAXWELL_MEAN * np.sqrt(np.mean(var) / 2.0)) * 1000.0

@@ -108,12 +108,12 @@ def loss_gmm(prior: GaussianMixturePrior, body_pose: torch.Tensor, saturation_na
              ) -> torch.Tensor:
     """L_GMM = 1/N sum_i GMM(theta_i): body_pose (P, T, 23, 3) rad -> scalar nats (sum over persons of the mean
     over frames of the mixture's negative log-likelihood). With ``saturation_nats`` each frame's likelihood above
-    the mixture's floor (-log sum_k of its components' peak densities, so that it is >= 0) passes through
+    the mixture's floor (:meth:`~ringcap.fit.priors.GaussianMixturePrior.nll_floor`, so that it is >= 0) passes through
     :func:`saturate` first (the floor added back: the same value as without it near the mixture's modes)."""
     p, t = body_pose.shape[:2]
     nll = prior.negative_log_likelihood(body_pose.reshape(p * t, -1))
     if saturation_nats is not None:
-        floor = -torch.logsumexp(prior.log_norm.to(nll.dtype), 0)
+        floor = prior.nll_floor().to(nll.dtype)
         nll = floor + saturate(nll - floor, saturation_nats)
     return nll.sum() / t
 

@@ -128,7 +128,7 @@ def _person_terms(body: FitBody, priors: Priors, data: dict[str, torch.Tensor], 
         if weights.gmm > 0:
             # A mixture's negative log-likelihood can be negative: count it above its floor, -log sum_k of the
             # components' peak densities, so that every term is >= 0 and shares are meaningful.
-            floor = -float(torch.logsumexp(priors.gmm.log_norm, 0))
+            floor = float(priors.gmm.nll_floor())
             out[:, TERMS.index("gmm")] -= stage.prior_scale * weights.gmm * floor
     return out
 

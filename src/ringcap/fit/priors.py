@@ -84,6 +84,11 @@ class GaussianMixturePrior(nn.Module):
         log_comp = self.log_norm.to(x.dtype) - 0.5 * (white * white).sum(-1)
         return -torch.logsumexp(log_comp, dim=-1)
 
+    def nll_floor(self) -> torch.Tensor:
+        """The least value :meth:`negative_log_likelihood` can take bounded from below, nats (a 0-d tensor):
+        -log sum_k of the components' peak densities (a mixture's likelihood can be negative; above this it is not)."""
+        return -torch.logsumexp(self.log_norm, 0)
+
 
 class _NormalDistDecoder(nn.Module):
     """VPoser's latent head: features -> Normal(mu, softplus(logvar))."""
