@@ -269,7 +269,7 @@ def test_cost_gradient_matches_finite_differences(body, bout, world_offsets):
 
 
 def test_derivatives_are_reused_while_the_state_moved_little(body, bout):
-    tracking = TrackingSettings(derivative_skip=4, derivative_reuse_tolerance=0.02)
+    tracking = TrackingSettings(derivative_skip=4, derivative_reuse_tolerance=0.02, derivative_window_ends=True)
     settings = PhysicsSettings(tracking=tracking)
     full = build_bout_model(body, bout, settings)
     ref = build_reference(full, bout, 5, 30)
@@ -538,8 +538,14 @@ def _moved_world() -> np.ndarray:
 
 def test_physics_gives_the_same_motion_in_a_moved_world_frame(body, bout):
     """The fit moved to another world frame, simulated in its floor frame (the same floor, another in-plane origin
-    and x axis) and mapped back: the same joints (2 mm) and metrics (1 % or 0.5 mm)."""
-    settings = PhysicsSettings(tracking=TrackingSettings(horizon_s=0.05, first_iterations=1, threads=1))
+    and x axis) and mapped back: the same joints (2 mm) and metrics (1 % or 0.5 mm).
+
+    Exact only up to rounding and the friction pyramids' orientation, which the closed loop amplifies (a 1e-5 rad
+    change of the input moves a 3 s bout's joints by a median 3-4 mm, up to 13-15 mm, with the default knots and
+    with these): this 5-frame case keeps within 2 mm with derivatives every 8 knots and at the window's ends, and
+    drifts 19 mm with the default's every 10 without the ends, so it pins those."""
+    settings = PhysicsSettings(tracking=TrackingSettings(horizon_s=0.05, first_iterations=1, threads=1,
+                                                         derivative_skip=8, derivative_window_ends=True))
     fit = perturb(SmplSequence(bout.frames[:5], bout.person_ids, bout.betas, bout.global_orient[:, :5],
                                bout.body_pose[:, :5], bout.transl[:, :5]), np.random.default_rng(1), push_m=0.0)
     model = build_bout_model(body, fit, settings)
@@ -679,7 +685,7 @@ def test_knots_off_the_window_ends_hold_the_nearest_grid_knot(body, bout):
     A6, B6 = np.zeros((problem.nx, problem.nx)), np.zeros((problem.nx, problem.nu))
     mujoco.mjd_transitionFD(problem.m, d, 1e-6, False, A6, B6, None, None)
     np.testing.assert_allclose(A[6], A6, atol=1e-9)
-    np.testing.assert_allclose(B[6], B6, atol=1e-9)
+    np.testing.assert_allclose(B[6], B6, atol=1e-5 * np.abs(B6).max())  # B in closed form (test_physics_derivatives)
     single = PersonProblem(block, 0, ref, replace(tracking, backward_float32=True))  # handed over in float32
     single.set_window(6, {1: (ref.body_pos[1, 6:], ref.body_quat[1, 6:])})
     A32, B32 = single.derivatives(traj)

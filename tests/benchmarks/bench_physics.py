@@ -6,11 +6,13 @@ The "kinematic fit" is either (``perturb``, the default) the synthetic ground tr
 ``ringcap.physics.perturb`` (jitter, person 1 pushed 8 cm into person 0, everyone sunk 2 cm into the floor), or
 (``fit``) the real ``ringcap.fit.fit_bout`` on noisy synthetic 3D and 2D keypoints (bench_fit's inputs, 4 cameras;
 adds the fit's own time, about 7 s per bout-second), or (``truth``) the truth itself: the residual force the
-tracker needs to follow the synthetic (kinematic, not simulated) motion says how physical that motion is. The time split is summed over the person threads.
+tracker needs to follow the synthetic (kinematic, not simulated) motion says how physical that motion is. The time
+split is summed over the persons (their processes or threads).
 ``--baseline`` tracks the same input a second time with :data:`BASELINE` (the tracker's settings before #19's speed
-work: Jacobians every 8 knots from each window's start, none reused, a double-precision backward pass, iterations
-every second frame) and prints the frames/s ratio and the metrics side by side: on a shared machine only such
-same-run ratios compare. Code-level changes (the backward pass's algebra and inverse) stay in; against earlier
+work: a 0.25 s horizon, Jacobians every 8 knots from each window's start and at its end, none reused, B by finite
+differences too, a double-precision backward pass, iterations every second frame, persons in threads) and prints
+the frames/s ratio and the metrics side by side: on a shared machine only such same-run ratios compare. Code-level
+changes (the backward pass's algebra, inverse and structure) stay in; against earlier
 *code*, run this script of a ``git archive`` tree with ``PYTHONPATH=TREE/src`` in the same time window, several
 seeds each, and compare the CPU seconds (the figure the other processes on a shared machine disturb least).
 Tracking error against the truth swings by ~2 mm from rounding alone: compare medians over seeds.
@@ -22,6 +24,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import json  # noqa: E402
+import resource  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 
@@ -47,20 +50,28 @@ def kinematic_fit(body, truth: SmplSequence, seconds: float, seed: int) -> SmplS
     return SmplSequence.from_table(fit.to_table())
 
 
-BASELINE = {"derivative_reuse": False, "derivative_skip": 8, "backward_float32": False, "replan_every": 2}
+BASELINE = {"derivative_reuse": False, "derivative_skip": 8, "derivative_window_ends": True, "backward_float32": False,
+            "replan_every": 2, "horizon_s": 0.25, "analytic_control_jacobian": False, "parallel": "threads"}
 COMPARED = ("mpjpe_mm", "kinematic_mpjpe_mm", "mpjpe_ref_mm", "penetration_max_mm", "floor_penetration_max_mm",
             "falls", "lost_frames", "residual_force_pct_median", "residual_force_pct_max", "foot_skate_mm",
             "accel_error_mm_s2", "kinematic_accel_error_mm_s2", "jitter_mm_s3", "kinematic_jitter_mm_s3")
 
 
+def cpu_seconds() -> float:
+    """CPU seconds of this process and of its finished children (the tracker's person processes, joined when it
+    returns)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
 def track(body, fit: SmplSequence, gt_joints: np.ndarray, settings: PhysicsSettings
           ) -> tuple[float, float, dict, dict]:
-    """Track ``fit`` -> (wall seconds, CPU seconds of this process, time split, metrics). On a loaded machine the
-    CPU seconds are the steadier figure (the wall time counts the waits for a core)."""
+    """Track ``fit`` -> (wall seconds, CPU seconds of this process and its person processes, time split, metrics).
+    On a loaded machine the CPU seconds are the steadier figure (the wall time counts the waits for a core)."""
     model = build_bout_model(body, fit, settings)
-    start, cpu = time.perf_counter(), time.process_time()
+    start, cpu = time.perf_counter(), cpu_seconds()
     result = track_bout(model, fit, 30.0, settings)
-    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
+    elapsed, cpu = time.perf_counter() - start, cpu_seconds() - cpu
     return elapsed, cpu, result.timings_s, physics_metrics(result, model, fit, gt_joints)
 
 

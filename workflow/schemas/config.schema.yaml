@@ -1386,11 +1386,11 @@ properties:
           horizon_s:
             description: iLQR planning horizon, s.
             type: number
-            default: 0.25
+            default: 0.2
           derivative_skip:
-            description: Transition derivatives (mjd_transitionFD) every this many knots, interpolated between, knots.
+            description: Transition derivatives (mjd_transitionFD) every this many knots (simulation steps), interpolated between; 10 puts them on the mocap frames at 30 fps and 300 Hz, so that every window starts on one the last plan took, knots.
             type: integer
-            default: 8
+            default: 10
           derivative_reuse:
             description: Take the transition derivatives on the simulation steps that are multiples of derivative_skip and reuse them in later iterations and re-plans while the state there moved at most derivative_reuse_tolerance and the same contacts are active (false, the tracker before; every window then takes its own, every derivative_skip knots from its start).
             type: boolean
@@ -1402,6 +1402,10 @@ properties:
             default: 0.05
           derivative_window_ends:
             description: With derivative_reuse, also take transition derivatives at each window's first and last knot (off the derivative_skip grid, so never reused); false holds the nearest grid knot's derivatives there, boolean.
+            type: boolean
+            default: false
+          analytic_control_jacobian:
+            description: Take the control Jacobian B of each transition derivative in closed form (the constraint solver's Hessian and the implicitfast step; it matches the finite difference to about 1e-6) and only A by finite differences, about a third of each derivative's cost saved; false, or a model with parts it does not cover, takes both by finite differences, boolean.
             type: boolean
             default: true
           backward_float32:
@@ -1421,9 +1425,15 @@ properties:
             type: integer
             default: 2
           threads:
-            description: Persons optimised in parallel (block updates, one thread per person).
+            description: Persons optimised in parallel (block updates against the others' last plans), at most this many at once.
             type: integer
+            minimum: 1
             default: 2
+          parallel:
+            description: How the persons run in parallel; processes (forked workers that each own their persons, free of Python's interpreter lock; the same motion as threads, measured 1.3x less CPU) or threads (one Python thread per person; taken where fork is unavailable).
+            type: string
+            enum: [processes, threads]
+            default: processes
           w_position:
             description: Weight of the joint positions relative to the root joint (L_p), per m^2.
             type: number

@@ -5,8 +5,8 @@ import json
 import os
 import time
 
-# Snakemake exports OMP/OPENBLAS_NUM_THREADS = the rule's threads, which the tracker already spends on one Python
-# thread per person: BLAS threads on its small matrices would oversubscribe the cores (measured: 4.4x slower).
+# Snakemake exports OMP/OPENBLAS_NUM_THREADS = the rule's threads, which the tracker already spends on one process
+# (or thread) per person: BLAS threads on its small matrices would oversubscribe the cores (measured: 4.4x slower).
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_var] = "1"
 

@@ -65,6 +65,10 @@ class Problem(Protocol):
     def state_difference(self, x: np.ndarray, x_ref: np.ndarray) -> np.ndarray:
         """Tangent difference x - x_ref (nx,)."""
 
+    # Optional: ``position_step`` (None or (h, rows)): the step h s of a mechanical transition whose tangent state is
+    # positions then velocities with q' = q + h v' except in the position ``rows``; the backward pass then uses
+    # :class:`StepStructure`.
+
 
 @dataclass
 class Gains:
@@ -102,17 +106,71 @@ class SolverState:
     float32: bool = False  # the backward pass in single precision (:func:`backward_pass`)
 
 
-def backward_pass(A: np.ndarray, B: np.ndarray, c: CostExpansion, mu: float, dtype: type = np.float64
-                  ) -> tuple[Gains, float, float] | None:
+@dataclass(frozen=True)
+class StepStructure:
+    """The position half of a mechanical transition, ``q' = q + h v'`` in tangent coordinates (semi-implicit Euler,
+    MuJoCo's integrators): with nv = nx / 2, ``A[:nv] = [I, 0] + h A[nv:] + P_S R_A`` and
+    ``B[:nv] = h B[nv:] + P_S R_B``, where the correction rows S (a free joint's rotation: the quaternion's tangent
+    is not additive) are few. So ``A = E + C GA`` and ``B = C GB`` with ``E = [[I, 0], [0, 0]]``, GA = [A[nv:]; R_A]
+    (nv + S, nx), GB = [B[nv:]; R_B] and C = [[h I, P_S], [I, 0]] (nx, nv + S).
+
+    Built by :meth:`of` from A and B themselves and the rows S, so the recursion that uses it
+    (:func:`backward_pass`) equals the plain one to rounding; it halves the two (nx, nx, nx) products per knot.
+    """
+
+    h: float
+    rows: np.ndarray  # (S,) indices into the position half
+    GA: np.ndarray  # (H, nv + S, nx)
+    GB: np.ndarray  # (H, nv + S, nu)
+
+    @classmethod
+    def of(cls, A: np.ndarray, B: np.ndarray, h: float, rows: np.ndarray) -> "StepStructure":
+        """From A (H, nx, nx), B (H, nx, nu) and the position rows S whose coordinates do not add (the caller knows
+        them: a free or ball joint's rotation); every other position row must be ``q' = q + h v'``."""
+        nv = A.shape[1] // 2
+        rows = np.asarray(rows, dtype=np.int64)
+        RA = A[:, rows] - h * A[:, nv + rows]
+        RA[:, np.arange(len(rows)), rows] -= 1.0
+        RB = B[:, rows] - h * B[:, nv + rows]
+        return cls(h, rows, np.concatenate([A[:, nv:], RA], axis=1), np.concatenate([B[:, nv:], RB], axis=1))
+
+
+def _q_plain(at, bt, vx, vxx, lx, lu, lxx, luu, lux):
+    vxx_a = vxx @ at
+    return (lx + at.T @ vx, lu + bt.T @ vx, lxx + at.T @ vxx_a, luu + bt.T @ (vxx @ bt), lux + bt.T @ vxx_a)
+
+
+def _q_structured(ga, gb, rows, h, vx, vxx, lx, lu, lxx, luu, lux):
+    """The Q expansion of one knot through :class:`StepStructure` (ga, gb: its GA[t], GB[t]; C^T X is
+    ``[h X[:nv] + X[nv:]; X[rows]]``)."""
+    nv = vxx.shape[0] // 2
+    ct = lambda x: np.concatenate([h * x[:nv] + x[nv:], x[rows]])  # noqa: E731  C^T x, rows of x
+    vc = ct(vxx).T  # V C (nx, nv + S): V is symmetric
+    vxx_a = vc @ ga  # V C GA ...
+    vxx_a[:, :nv] += vxx[:, :nv]  # ... + V E
+    cva, cvx = ct(vxx_a), ct(vx)
+    qx = lx + ga.T @ cvx
+    qx[:nv] += vx[:nv]
+    qxx = lxx + ga.T @ cva
+    qxx[:nv] += vxx_a[:nv]
+    return qx, lu + gb.T @ cvx, qxx, luu + gb.T @ (ct(vc) @ gb), lux + gb.T @ cva
+
+
+def backward_pass(A: np.ndarray, B: np.ndarray, c: CostExpansion, mu: float, dtype: type = np.float64,
+                  structure: StepStructure | None = None) -> tuple[Gains, float, float] | None:
     """Riccati recursion -> (gains, expected linear and quadratic decrease terms), or None when ``Quu + mu I`` is
     not positive definite at some knot or the gains are not finite. ``dtype`` float32 runs the recursion in single
-    precision (about 1.4x faster at nx = 138; the gains come back as float64)."""
+    precision (about 1.4x faster at nx = 138; the gains come back as float64). ``structure`` (of these A, B) takes
+    the Q expansion through the mechanical step's structure (about 1.5x fewer operations, same result)."""
     horizon, nx, nu = B.shape
     dt = np.dtype(dtype)
     _potrf, _potri = _LAPACK[dt]
     if dt != A.dtype:
         A, B = A.astype(dt), B.astype(dt)
         c = CostExpansion(*(a.astype(dt) for a in (c.lx, c.lu, c.lxx, c.luu, c.lux)))
+    if structure is not None:
+        h, rows = dt.type(structure.h), structure.rows
+        GA, GB = structure.GA.astype(dt, copy=False), structure.GB.astype(dt, copy=False)
     k = np.zeros((horizon, nu), dtype=dt)
     K = np.zeros((horizon, nu, nx), dtype=dt)
     vx, vxx = c.lx[horizon].copy(), c.lxx[horizon].copy()
@@ -122,13 +180,11 @@ def backward_pass(A: np.ndarray, B: np.ndarray, c: CostExpansion, mu: float, dty
     rhs = np.empty((nu, nx + 1), dtype=dt)
     below = np.tri(nu, k=-1, dtype=bool)
     for t in range(horizon - 1, -1, -1):
-        at, bt = A[t], B[t]
-        vxx_a = vxx @ at
-        qx = c.lx[t] + at.T @ vx
-        qu = c.lu[t] + bt.T @ vx
-        qxx = c.lxx[t] + at.T @ vxx_a
-        quu = c.luu[t] + bt.T @ (vxx @ bt)
-        qux = c.lux[t] + bt.T @ vxx_a
+        terms = (vx, vxx, c.lx[t], c.lu[t], c.lxx[t], c.luu[t], c.lux[t])
+        if structure is None:
+            qx, qu, qxx, quu, qux = _q_plain(A[t], B[t], *terms)
+        else:
+            qx, qu, qxx, quu, qux = _q_structured(GA[t], GB[t], rows, h, *terms)
         # Cholesky (the positive-definiteness test), then the inverse and one product: for nu ~ 70 and nx + 1
         # right-hand sides that is 1.5x faster than potrs's triangular solves. The transpose is Fortran order
         # (no copy); quu is symmetric.
@@ -164,6 +220,8 @@ def ilqr_iteration(problem: Problem, x0: np.ndarray, nominal: Trajectory, state:
     horizon = nominal.U.shape[0]
     t0 = time.perf_counter()
     A, B = problem.derivatives(nominal)
+    step = getattr(problem, "position_step", None)  # a mechanical problem's q' = q + h v' (StepStructure)
+    structure = StepStructure.of(A, B, *step) if step is not None else None
     t1 = time.perf_counter()
     expansion = problem.cost_expansion(nominal)
     t2 = time.perf_counter()
@@ -171,7 +229,8 @@ def ilqr_iteration(problem: Problem, x0: np.ndarray, nominal: Trajectory, state:
     result = None
     before = state.regularization
     while result is None:
-        result = backward_pass(A, B, expansion, state.regularization, np.float32 if state.float32 else np.float64)
+        result = backward_pass(A, B, expansion, state.regularization, np.float32 if state.float32 else np.float64,
+                               structure)
         if result is None:
             state.regularization = min(MAX_REGULARIZATION, max(state.regularization * 10.0, 1e-3))
             if state.regularization >= MAX_REGULARIZATION:

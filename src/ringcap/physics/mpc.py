@@ -1,9 +1,10 @@
 """Receding-horizon multi-person tracker: every ``replan_every`` mocap frames, ``iterations`` warm-started iLQR
-iterations per person (block updates: each person against the others' current plans, persons in parallel threads);
-on the frames between, the previous plan shifted by a frame and rolled out closed loop with its feedback gains is
-the plan. Then the first frame's controls (with the feedback gains) are applied to the *joint* model of all
-persons, where the persons touch each other for real. The reference is the fit made floor-consistent
-(:mod:`ringcap.physics.floor`), its servo targets carry a velocity feed-forward (:func:`velocity_feedforward`).
+iterations per person (block updates: each person against the others' current plans, the persons in parallel
+processes, :class:`_PersonProcesses`, or threads); on the frames between, the previous plan shifted by a frame and
+rolled out closed loop with its feedback gains is the plan. Then the first frame's controls (with the feedback
+gains) are applied to the *joint* model of all persons, where the persons touch each other for real. The reference
+is the fit made floor-consistent (:mod:`ringcap.physics.floor`), its servo targets carry a velocity feed-forward
+(:func:`velocity_feedforward`).
 
 Time: mocap frames at ``fps``; simulation steps of ``1 / (fps * substeps)`` s (``substeps`` from
 ``HumanoidSettings.timestep_s``); iLQR knots are simulation steps, horizon ``horizon_s``.
@@ -11,17 +12,21 @@ Time: mocap frames at ``fps``; simulation steps of ``1 / (fps * substeps)`` s (`
 
 from __future__ import annotations
 
+import multiprocessing
 import time
+import traceback
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
 
 import mujoco
 import numpy as np
 
 from ringcap.physics.humanoid import FLOOR_NAME, HumanoidModel, build_humanoids
 from ringcap.physics.kinematics import body_segments, forward_poses
+from ringcap.errors import StageError
 from ringcap.physics.ilqr import Gains, SolverState, Trajectory, ilqr_iteration
-from ringcap.physics.problem import PersonProblem, Reference
+from ringcap.physics.problem import Knots, PersonProblem, Reference
 from ringcap.physics.floor import floor_consistent_qpos, lowest_point_z
 from ringcap.physics.reference import SmplSequence, qvel_from_qpos, resample_qpos
 from ringcap.physics.settings import PhysicsSettings
@@ -269,10 +274,12 @@ class Tracker:
             out[j] = (pos, quat)
         return out
 
-    def _plan_person(self, k: int, start: int, iterations: int, others: dict) -> dict[str, float]:
+    def _plan_person(self, k: int, start: int, iterations: int, others: dict, qpos: np.ndarray, qvel: np.ndarray
+                     ) -> dict[str, float]:
+        """Person k's plan from step ``start`` and its state (qpos (70,), qvel (69,)) against ``others``' poses:
+        sets ``plans[k]``, ``gains[k]``, ``plan_start[k]``; returns the seconds per phase."""
         problem = self.problems[k]
         problem.set_window(start, others)
-        qpos, qvel = self._person_state(k)
         x0 = problem.state_from(qpos, qvel)
         plan, gains = self.plans[k], self.gains[k]
         order = problem._ctrl_order
@@ -308,14 +315,19 @@ class Tracker:
         self.gains[k] = new_gains if new_gains is not None and new_gains.K.shape[0] == self.horizon else None
         return stats
 
-    def _plan(self, start: int, iterations: int, pool: ThreadPoolExecutor | None, active: list[int]) -> None:
+    def _plan(self, start: int, iterations: int, pool: "ThreadPoolExecutor | _PersonProcesses | None",
+              active: list[int]) -> None:
         """Plan the ``active`` persons; one without a plan (just entered) gets ``first_iterations``."""
         others = {k: self._other_poses(k, start) for k in active}  # Jacobi: everyone sees the last plans
         count = {k: self.s.tracking.first_iterations if self.plans[k] is None else iterations for k in active}
-        if pool is None:
-            results = [self._plan_person(k, start, count[k], others[k]) for k in active]
+        states = {k: self._person_state(k) for k in active}
+        if isinstance(pool, _PersonProcesses):
+            results = pool.plan(self, [(k, start, count[k], others[k], *states[k], self.plans[k] is None)
+                                       for k in active])
+        elif pool is None:
+            results = [self._plan_person(k, start, count[k], others[k], *states[k]) for k in active]
         else:
-            results = list(pool.map(lambda k: self._plan_person(k, start, count[k], others[k]), active))
+            results = list(pool.map(lambda k: self._plan_person(k, start, count[k], others[k], *states[k]), active))
         for r in results:
             for key, value in r.items():
                 self.timings[key] += value
@@ -350,7 +362,12 @@ class Tracker:
         self._initial_state()
         out.record(self, 0, self.ref.ctrl[:, 0], np.zeros(K, dtype=bool))
         t_s = self.s.tracking
-        pool = ThreadPoolExecutor(max_workers=min(t_s.threads, K)) if t_s.threads > 1 and K > 1 else None
+        pool: ThreadPoolExecutor | _PersonProcesses | None = None
+        if t_s.threads > 1 and K > 1:
+            if t_s.parallel == "processes" and "fork" in multiprocessing.get_all_start_methods():
+                pool = _PersonProcesses(self, min(t_s.threads, K))
+            else:
+                pool = ThreadPoolExecutor(max_workers=min(t_s.threads, K))
         try:
             for f in range(T - 1):
                 start, end = f * self.n_sub, (f + 1) * self.n_sub
@@ -393,6 +410,93 @@ class Tracker:
         if lost.any():
             mujoco.mj_forward(self.full.model, self.d)
         return lost
+
+
+class _PersonProcesses:
+    """The persons' planning in forked processes, so that their Python work does not share one interpreter lock
+    (threads: the backward pass and the cost expansion ran ~1.7x slower beside each other than alone).
+
+    Each process inherits the tracker as it is when the loop starts (models, reference; copy-on-write) and owns the
+    persons k with ``k % n == i``: it keeps their full plans, gains and solver state, and runs the same
+    :meth:`Tracker._plan_person`, so the motion is the threaded one exactly. A request carries what the tracker
+    knows (the step, iterations, the others' poses, the person's state, whether its plan was dropped); the reply
+    carries what the tracker reads: the plan's first frame of controls and states with their gains (the commit),
+    the plan's body poses (the others' next plans) and the seconds per phase.
+    """
+
+    def __init__(self, tracker: "Tracker", n: int) -> None:
+        ctx = multiprocessing.get_context("fork")
+        self.n = n
+        self.conns: list[Connection] = []
+        self.procs = []
+        for i in range(n):
+            parent, child = ctx.Pipe()
+            proc = ctx.Process(target=_serve_persons, args=(tracker, child), daemon=True, name=f"ringcap-physics-{i}")
+            proc.start()
+            child.close()
+            self.conns.append(parent)
+            self.procs.append(proc)
+
+    def plan(self, tracker: "Tracker", requests: list[tuple]) -> list[dict[str, float]]:
+        batches: list[list[tuple]] = [[] for _ in range(self.n)]
+        for request in requests:
+            batches[request[0] % self.n].append(request)
+        for conn, batch in zip(self.conns, batches):
+            if batch:
+                conn.send(batch)
+        stats = []
+        for i, (conn, batch) in enumerate(zip(self.conns, batches)):
+            if not batch:
+                continue
+            try:
+                reply = conn.recv()
+            except EOFError as exc:
+                raise StageError(f"physics worker {i} died (exit code {self.procs[i].exitcode})") from exc
+            if isinstance(reply, str):
+                raise StageError(f"physics worker {i} failed:\n{reply}")
+            for k, plan, gains, plan_start, timings in reply:
+                tracker.plans[k], tracker.gains[k], tracker.plan_start[k] = plan, gains, plan_start
+                stats.append(timings)
+        return stats
+
+    def shutdown(self) -> None:
+        for conn in self.conns:
+            try:
+                conn.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+        for proc in self.procs:
+            proc.join(timeout=10)
+            if proc.is_alive():
+                proc.terminate()
+                proc.join()
+
+
+def _serve_persons(tracker: "Tracker", conn: Connection) -> None:
+    """A :class:`_PersonProcesses` worker's loop: plan each requested person, reply with what the tracker reads."""
+    n_sub = tracker.n_sub
+    while True:
+        batch = conn.recv()
+        if batch is None:
+            break
+        try:
+            reply = []
+            for k, start, iterations, others, qpos, qvel, dropped in batch:
+                if dropped:  # the tracker parked, re-entered or reset the person: start afresh, as it does
+                    tracker.plans[k], tracker.gains[k] = None, None
+                timings = tracker._plan_person(k, start, iterations, others, qpos, qvel)
+                plan, gains = tracker.plans[k], tracker.gains[k]
+                assert plan is not None
+                head = Trajectory(plan.X[: n_sub + 1].copy(), plan.U[:n_sub].copy(), plan.cost,
+                                  Knots(plan.extras.body_pos, plan.extras.body_quat, []))
+                reply.append((k, head, None if gains is None else Gains(gains.k[:n_sub].copy(),
+                                                                         gains.K[:n_sub].copy()),
+                              tracker.plan_start[k], timings))
+        except Exception:  # noqa: BLE001  handed to the tracker, which raises it with the worker's traceback
+            conn.send(traceback.format_exc())
+            continue
+        conn.send(reply)
+    conn.close()
 
 
 class _Recorder:

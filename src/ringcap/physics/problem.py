@@ -13,9 +13,10 @@ unit of their bound. Targets are clamped to ``u_ref +- control_deviation_max_rad
 ``||u_t - u_{t-1}||^2`` term: u_ref is already smooth, and the pull toward it keeps the controls from jumping.
 ``p`` are the 23 non-root joints relative to the root joint, in world axes when ``world_offsets`` (then a trunk
 that leans or turns away from the reference costs at every joint, as it does in the MPJPE) else in the root frame.
-Transition Jacobians come from ``mujoco.mjd_transitionFD`` every ``derivative_skip`` knots (linearly interpolated
-between; a knot whose finite difference straddles a contact switch, with entries orders of magnitude above the
-others', is replaced by its nearest sound neighbour: :func:`replace_outlier_knots`); the cost's Gauss-Newton
+Transition Jacobians come from ``mujoco.mjd_transitionFD`` (A; B in closed form, :mod:`ringcap.physics.jacobians`,
+with ``analytic_control_jacobian``) every ``derivative_skip`` knots (linearly interpolated between; a knot whose
+finite difference straddles a contact switch, with entries orders of magnitude above the others', is replaced by its
+nearest sound neighbour: :func:`replace_outlier_knots`); the cost's Gauss-Newton
 expansion is analytic (site and contact-point Jacobians). With ``derivative_reuse`` the knots lie on the simulation
 steps that are multiples of ``derivative_skip`` (plus, with ``derivative_window_ends``, each window's first and last;
 without, the nearest knot's Jacobians hold there), so that the next iterations and re-plans meet them again: a
@@ -34,6 +35,7 @@ import numpy as np
 
 from ringcap.physics.humanoid import FLOOR_NAME, HumanoidModel, PersonIndex
 from ringcap.physics.ilqr import CostExpansion, Policy, Trajectory
+from ringcap.physics.jacobians import control_jacobian, rotation_dofs, unsupported_reason
 from ringcap.physics.settings import TrackingSettings
 
 FD_EPS = 1e-6
@@ -180,8 +182,20 @@ class PersonProblem:
         self._mocap_quat = self.d.mocap_quat[None].copy()
         self._bounds: tuple[int, int, np.ndarray, np.ndarray, np.ndarray] | None = None
         self.linearizations: dict[int, Linearization] = {}  # by simulation step, for derivative_reuse
+        # B in closed form where the model allows (physics/jacobians.py); None: both Jacobians by finite differences
+        self.analytic_b = settings.analytic_control_jacobian and unsupported_reason(self.m) is None
+        self._rotations = rotation_dofs(self.m)  # the quaternions' dofs (jacobians.control_jacobian, position_step)
         self.fd_computed = 0  # transition derivatives taken / reused (derivative_reuse), for the benchmark
         self.fd_reused = 0
+
+    @property
+    def position_step(self) -> tuple[float, np.ndarray] | None:
+        """(h, rows) of q' = q + h v' (MuJoCo's Euler-type integrators; None for RK4), rows the tangent positions
+        where it does not hold (free and ball joints' rotations): see ``ilqr.StepStructure``."""
+        if self.m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
+            return None
+        rows = np.concatenate(self._rotations) if self._rotations else np.zeros(0, dtype=np.int64)
+        return float(self.m.opt.timestep), rows
 
     # --- window -------------------------------------------------------------------------------------------------
     def set_window(self, start: int, others: dict[int, tuple[np.ndarray, np.ndarray]]) -> None:
@@ -421,10 +435,13 @@ class PersonProblem:
                 knot_a[i], knot_b[i] = lin.A, lin.B
                 self.fd_reused += 1
                 continue
-            if reuse:
+            if self.analytic_b:
+                mujoco.mj_forward(m, d)  # the constraint state at (x, u) that B is taken from
+                control_jacobian(m, d, knot_b[i], self._rotations)
+            elif reuse:
                 mujoco.mj_fwdPosition(m, d)
-                contacts = active_contacts(d)
-            mujoco.mjd_transitionFD(m, d, FD_EPS, False, knot_a[i], knot_b[i], None, None)
+            contacts = active_contacts(d) if reuse else b""
+            mujoco.mjd_transitionFD(m, d, FD_EPS, False, knot_a[i], None if self.analytic_b else knot_b[i], None, None)
             self.fd_computed += 1
             if reuse:
                 self.linearizations[step] = Linearization(traj.X[t].copy(), contacts, knot_a[i].copy(),

@@ -54,20 +54,28 @@ class TrackingSettings:
     level_feet: bool = True  # reference soles turned level near the floor (the fit does not observe foot pitch)
     bend_legs: bool = True  # a foot below the floor raised by bending its leg; the body lifted only for both feet
     reference_smoothing_frames: float = 1.0  # Gaussian sigma of the low-pass on the fit's qpos over time, frames
-    horizon_s: float = 0.25
-    derivative_skip: int = 8  # transition derivatives every this many knots, linearly interpolated between
+    # 0.2 s and derivatives on the mocap frames (10 steps at 30 fps and 300 Hz) without the windows' ends: against
+    # 0.25 s / 8 / ends, 1.4-1.6x less CPU at the same error on bench_physics (seeds 0-2, perturbed and fitted input)
+    horizon_s: float = 0.2
+    derivative_skip: int = 10  # transition derivatives every this many knots, linearly interpolated between
     # derivatives on the simulation steps that are multiples of derivative_skip, reused by later iterations and
     # re-plans while the state there moved at most derivative_reuse_tolerance (m or rad) with the same contacts
     derivative_reuse: bool = True
     derivative_reuse_tolerance: float = 0.05
     # with derivative_reuse, also take Jacobians at each window's first and last knot (never reused: the window's
     # start is rarely on the grid); False holds the nearest grid knot's Jacobians there instead
-    derivative_window_ends: bool = True
+    derivative_window_ends: bool = False
+    # B (the controls' Jacobian) in closed form from the constraint solver's Hessian (physics/jacobians.py), A alone
+    # by finite differences; False, or a model it does not cover, takes both by finite differences
+    analytic_control_jacobian: bool = True
     backward_float32: bool = False  # the Riccati backward pass in float32 (gains handed back in float64)
     iterations: int = 1  # iLQR iterations per mocap frame (warm-started)
     first_iterations: int = 3  # iterations at the first frame (cold start)
     replan_every: int = 2  # iLQR iterations every this many mocap frames; between, the shifted plan with feedback
-    threads: int = 2  # persons optimised in parallel (block updates, one thread per person)
+    threads: int = 2  # persons optimised in parallel (block updates), at most this many at once
+    # "processes": forked workers, each owning its persons (mpc._PersonProcesses; no interpreter lock between them,
+    # the same motion); "threads": Python threads in this process (where fork is unavailable, always)
+    parallel: str = "processes"
     w_position: float = 100.0  # joint positions relative to the root joint, per m^2
     world_offsets: bool = True  # those offsets in world axes (a tilted trunk costs) instead of the root's frame
     w_root_position: float = 2000.0  # root position, per m^2
@@ -96,6 +104,8 @@ class TrackingSettings:
                               f"{self.derivative_reuse_tolerance}")
         if self.threads < 1:
             raise ConfigError(f"physics.tracking.threads must be >= 1, got {self.threads}")
+        if self.parallel not in ("processes", "threads"):
+            raise ConfigError(f"physics.tracking.parallel must be 'processes' or 'threads', got {self.parallel!r}")
 
 
 @dataclass(frozen=True)
