@@ -132,3 +132,22 @@ def write_coco_keypoints_from_ground_truth(bout_dir: Path, out_dir: Path, hide: 
         paths[cam] = out_dir / f"{cam}.json"
         paths[cam].write_text(json.dumps(records))
     return paths
+
+
+def two_boxer_sequence(body, seconds: float, seed: int, fps: float = 30.0):
+    """A synthetic two-boxer bout's ground truth through its gt_smpl table -> SmplSequence (the physics tests'
+    input)."""
+    from ringcap.io import ground_truth as gt
+    from ringcap.physics import SmplSequence
+    from ringcap.synth.bodies import make_boxers
+    from ringcap.synth.motion import generate_motion
+
+    shapes, _ = make_boxers(body, 2, np.random.default_rng(seed))
+    motion = generate_motion(shapes, seconds, fps, seed)
+    T = motion.n_frames
+    cat = lambda n: np.concatenate([getattr(b, n) for b in motion.boxers])  # noqa: E731
+    table = gt.smpl_table(np.tile(np.arange(T), 2), np.repeat(np.arange(2), T), cat("global_orient"),
+                          cat("body_pose"), cat("transl"), np.repeat(np.stack([b.shape.betas for b in motion.boxers]),
+                                                                     T, 0), cat("action"), cat("planted"),
+                          np.tile(motion.clinch, 2))
+    return SmplSequence.from_table(table)

@@ -25,8 +25,7 @@ from ringcap.physics.reference import person_qpos
 from ringcap.qa.data import BoutData
 from ringcap.qa.sections import physics_timeseries_section
 from ringcap.qa.settings import QASettings
-from ringcap.synth.bodies import make_boxers
-from ringcap.synth.motion import generate_motion
+from support import two_boxer_sequence
 
 
 @pytest.fixture(scope="module")
@@ -37,15 +36,7 @@ def body():
 @pytest.fixture(scope="module")
 def bout(body):
     """A 0.3 s synthetic two-boxer bout as a gt_smpl table -> SmplSequence (ground truth)."""
-    shapes, _ = make_boxers(body, 2, np.random.default_rng(3))
-    motion = generate_motion(shapes, 0.3, 30.0, 3)
-    T = motion.n_frames
-    cat = lambda n: np.concatenate([getattr(b, n) for b in motion.boxers])  # noqa: E731
-    table = gt.smpl_table(np.tile(np.arange(T), 2), np.repeat(np.arange(2), T), cat("global_orient"),
-                          cat("body_pose"), cat("transl"), np.repeat(np.stack([b.shape.betas for b in motion.boxers]),
-                                                                     T, 0), cat("action"), cat("planted"),
-                          np.tile(motion.clinch, 2))
-    return SmplSequence.from_table(table)
+    return two_boxer_sequence(body, 0.3, 3)
 
 
 class LinearQuadratic:

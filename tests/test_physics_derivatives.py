@@ -9,15 +9,13 @@ import numpy as np
 import pytest
 
 from ringcap.body import load_body_model
-from ringcap.io import ground_truth as gt
-from ringcap.physics import PhysicsSettings, SmplSequence, build_bout_model
+from ringcap.physics import PhysicsSettings, build_bout_model
 from ringcap.physics.humanoid import build_humanoids
 from ringcap.physics.ilqr import CostExpansion, StepStructure, backward_pass
 from ringcap.physics.jacobians import control_jacobian, unsupported_reason
 from ringcap.physics.mpc import build_reference
 from ringcap.physics.problem import PersonProblem
-from ringcap.synth.bodies import make_boxers
-from ringcap.synth.motion import generate_motion
+from support import two_boxer_sequence
 
 
 @pytest.fixture(scope="module")
@@ -26,15 +24,7 @@ def touching():
     reference, pushed 15 mm into the floor: floor and cross-person contacts both make force
     -> (problem, ref, x0, block)."""
     body = load_body_model()
-    shapes, _ = make_boxers(body, 2, np.random.default_rng(3))
-    motion = generate_motion(shapes, 0.3, 30.0, 3)
-    T = motion.n_frames
-    cat = lambda n: np.concatenate([getattr(b, n) for b in motion.boxers])  # noqa: E731
-    table = gt.smpl_table(np.tile(np.arange(T), 2), np.repeat(np.arange(2), T), cat("global_orient"),
-                          cat("body_pose"), cat("transl"), np.repeat(np.stack([b.shape.betas for b in motion.boxers]),
-                                                                     T, 0), cat("action"), cat("planted"),
-                          np.tile(motion.clinch, 2))
-    fit = SmplSequence.from_table(table)
+    fit = two_boxer_sequence(body, 0.3, 3)
     gap = fit.transl[1, :, :2] - fit.transl[0, :, :2]
     fit.transl[1, :, :2] = fit.transl[0, :, :2] + 0.45 * gap / np.linalg.norm(gap, axis=1, keepdims=True)
     settings = PhysicsSettings()
