@@ -40,6 +40,7 @@ rule export:
         cameras=camset_cameras,
         smpl=lambda wc: EXPORT_SMPL[(wc.bout, wc.camset)],
         body_model=config.get("fit", {}).get("body_model_path"),  # the body model the fit used (None: shipped)
+        keypoint_regressor=config.get("fit", {}).get("keypoint_regressor_path"),  # None: the model's own
         code=script_code("../scripts/export.py"),
     log:
         "logs/export/{bout}/{camset}.log",

@@ -13,6 +13,7 @@ rule ground:
         settings=config.get("ground", {}),
         floor=lambda wc: BOUTS[wc.bout].floor or "",
         body_model=config.get("fit", {}).get("body_model_path"),  # ankle height of the fit's body model
+        keypoint_regressor=config.get("fit", {}).get("keypoint_regressor_path"),  # None: the model's own
         cameras=camset_cameras,
         triangulation=config["triangulation"],  # the foot keypoints are triangulated as the joints are
         code=script_code("../scripts/ground.py"),

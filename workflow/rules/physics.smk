@@ -18,6 +18,7 @@ rule physics:
     params:
         settings=config.get("physics", {}),
         body_model=config.get("fit", {}).get("body_model_path"),  # the body model the fit used (None: shipped)
+        keypoint_regressor=config.get("fit", {}).get("keypoint_regressor_path"),  # None: the model's own
         code=script_code("../scripts/physics.py"),
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
     log:

@@ -98,6 +98,7 @@ rule physics_segment:
     params:
         settings=config.get("physics", {}),
         body_model=config.get("fit", {}).get("body_model_path"),  # the body model the fit used (None: shipped)
+        keypoint_regressor=config.get("fit", {}).get("keypoint_regressor_path"),  # None: the model's own
         code=script_code("../scripts/physics_segment.py"),
     log:
         "logs/physics_segment/{bout}/{camset}/{segment}.log",

@@ -1028,6 +1028,17 @@ properties:
         - string
         - 'null'
         default: null
+      keypoint_regressor_path:
+        description: Table of the 2D detector's keypoints as body-mesh vertex combinations, replacing the body
+          model's own COCO17 regressor in the fit, its shape pass, ground, physics and export; null keeps the
+          model's. A `.npy` array, or a `.npz` holding it under `regressor` (or as its only array) or written by
+          scipy.sparse.save_npz; shape (17, V) in COCO17 order or (25, V) in OpenPose BODY_25 order (e.g.
+          EasyMocap's `J_regressor_body25.npy` for SMPL), V the body model's vertices, each row's weights summing
+          to 1.
+        type:
+        - string
+        - 'null'
+        default: null
       gender:
         description: '`neutral`, `male` or `female`; picks the file in a directory of official SMPL models.'
         type: string

@@ -24,7 +24,7 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
     joints_table = tables.read(inp.joints3d, "joints3d")[0]
     tracks = joint_tracks_from_joints3d(joints_table, where=inp.joints3d)
     roles = roles_from_joints3d(joints_table)  # person id -> boxer / referee, in export.json and the USD layer
-    body = load_body_model(params.body_model)
+    body = load_body_model(params.body_model, keypoint_regressor=params.keypoint_regressor)
     physics_table, physics_meta = tables.read(inp.physics[0], "physics") if inp.physics else (None, {})
     physics = (smpl_motions_from_physics(physics_table, motions, body, where=inp.physics[0])
                if physics_table is not None and motions else None)

@@ -25,7 +25,7 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
     plan = SegmentPlan.from_json(json.loads(open(snakemake.input.plan, encoding="utf-8").read()), snakemake.input.plan)
     shape = shape_from_json(json.loads(open(snakemake.input.shape, encoding="utf-8").read()), snakemake.input.shape)
     rig = read_calibration(snakemake.input.calibration, "opencv_json").subset(snakemake.params.cameras)
-    body = load_body_model(settings.body_model_path, settings.gender)
+    body = load_body_model(settings.body_model_path, settings.gender, settings.keypoint_regressor_path)
     pieces = [read_segment_fit(path, bout=wc.bout) for path in snakemake.input.segments]
     fit = join_fits(pieces, plan, shape, body, settings, bout=wc.bout)
     joints = read_joints3d(snakemake.input.joints3d)

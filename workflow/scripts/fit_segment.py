@@ -23,7 +23,7 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
     segment = plan.segments[int(wc.segment)]
     shape = shape_from_json(json.loads(open(snakemake.input.shape, encoding="utf-8").read()), snakemake.input.shape)
     rig = read_calibration(snakemake.input.calibration, "opencv_json").subset(snakemake.params.cameras)
-    body = load_body_model(settings.body_model_path, settings.gender)
+    body = load_body_model(settings.body_model_path, settings.gender, settings.keypoint_regressor_path)
     fit = fit_poses(read_joints3d(snakemake.input.joints3d), read_camera_set(snakemake.input.keypoints),
                     read_association(snakemake.input.association), rig, body,
                     load_priors(settings.gmm_path, settings.vposer_path), settings, manifest["fps"], shape,

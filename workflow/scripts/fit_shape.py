@@ -21,6 +21,7 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
     rig = read_calibration(snakemake.input.calibration, "opencv_json").subset(snakemake.params.cameras)
     shape = fit_shape(read_joints3d(snakemake.input.joints3d), read_camera_set(snakemake.input.keypoints),
                       read_association(snakemake.input.association), rig,
-                      load_body_model(settings.body_model_path, settings.gender),
+                      load_body_model(settings.body_model_path, settings.gender,
+                                      settings.keypoint_regressor_path),
                       load_priors(settings.gmm_path, settings.vposer_path), settings, manifest["fps"], bout=wc.bout)
     write_text(snakemake.output.shape, json.dumps(shape_to_json(shape)))

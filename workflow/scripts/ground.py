@@ -30,8 +30,9 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
                                     per_joint=tri.weighting == "joint", bout=wc.bout)
     sheet = snakemake.params.floor
     floor = parse_floor(sheet, f"bout {wc.bout!r}, sheet column 'floor'") if sheet else None
+    body = load_body_model(snakemake.params.body_model, keypoint_regressor=snakemake.params.keypoint_regressor)
     ground = estimate_ground(points, usable, views, persons, manifest["fps"], settings,
-                             body_foot_reference(load_body_model(snakemake.params.body_model)), floor,
+                             body_foot_reference(body), floor,
                              bout=wc.bout, camset=wc.camset, feet=feet)
     log.info("ground (%s, soles from %s): normal %s, offset %.3f m, tilt %.1f deg, inliers %s, residual %s mm, "
              "inconsistent %s", ground.source, ground.sole_source, ground.normal.round(4).tolist(), ground.offset_m,

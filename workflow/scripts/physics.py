@@ -30,7 +30,8 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
     ground = json.loads(open(snakemake.input.ground, encoding="utf-8").read())
     world_to_floor = simulation_frame(ground, snakemake.input.ground, settings)
     fit = read_fit(snakemake.input.fit)
-    model = build_bout_model(load_body_model(snakemake.params.body_model), fit, settings)
+    model = build_bout_model(load_body_model(snakemake.params.body_model,
+                                             keypoint_regressor=snakemake.params.keypoint_regressor), fit, settings)
     write_text(snakemake.output.mjcf, model.to_xml())  # the humanoids of the floor frame (floor z = 0)
     pieces = [read_segment_result(path) for path in snakemake.input.segments]
     result = join_results(pieces, plan, model, fit, world_to_floor, bout=wc.bout)

@@ -27,7 +27,8 @@ with job_logging(snakemake.log[0], where=f"bout {wc.bout!r}, camera set {wc.cams
     plan = SegmentPlan.from_json(json.loads(open(snakemake.input.plan, encoding="utf-8").read()), snakemake.input.plan)
     ground = json.loads(open(snakemake.input.ground, encoding="utf-8").read())
     fit = read_fit(snakemake.input.fit)
-    model = build_bout_model(load_body_model(snakemake.params.body_model), fit, settings)
+    model = build_bout_model(load_body_model(snakemake.params.body_model,
+                                             keypoint_regressor=snakemake.params.keypoint_regressor), fit, settings)
     part = slice_sequence(fit, plan.segments[int(wc.segment)], bout=wc.bout)
     result = track_bout(model, part, manifest["fps"], settings, bout=wc.bout,
                         world_to_floor=simulation_frame(ground, snakemake.input.ground, settings), segment=True)

@@ -10,12 +10,14 @@ from __future__ import annotations
 import os
 import pickle
 import warnings
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ringcap.body.data import BodyModelData, make_body_model_data
+from ringcap.body.keypoint_tables import load_keypoint_regressor
 from ringcap.body.regressors import coco_regressor_for_smpl_topology
 from ringcap.errors import ConfigError
 
@@ -44,7 +46,11 @@ def default_body_model_path() -> Path:
     return Path(__file__).resolve().parent / "assets" / SHIPPED_MODEL
 
 
-def load_body_model(path: str | os.PathLike[str] | None = None, gender: str = "neutral") -> BodyModelData:
+def load_body_model(
+    path: str | os.PathLike[str] | None = None,
+    gender: str = "neutral",
+    keypoint_regressor: str | os.PathLike[str] | None = None,
+) -> BodyModelData:
     """Load a body model in SMPL layout.
 
     Args:
@@ -52,9 +58,14 @@ def load_body_model(path: str | os.PathLike[str] | None = None, gender: str = "n
             SMPL ``.pkl`` (chumpy not needed); or a directory holding ``SMPL_{GENDER}.pkl|.npz`` (also looked for
             in ``<dir>/smpl/`` and as the original ``basicmodel_{m,f,neutral}_lbs_*.pkl`` names).
         gender: ``"neutral"``, ``"male"`` or ``"female"``; picks the file in a directory, labels a single file.
+        keypoint_regressor: None keeps the model's own COCO17 regressor (the file's ``coco_regressor``, or SMPL's
+            joints and face vertices); else a ``.npy`` / ``.npz`` table of the detector's keypoints as vertex
+            combinations, (17, V) COCO17 or (25, V) OpenPose BODY_25 (:mod:`ringcap.body.keypoint_tables`), which
+            replaces it.
 
     Raises:
-        ConfigError: unknown gender, missing or unreadable file, or inconsistent arrays (the message names the file).
+        ConfigError: unknown gender, missing or unreadable file, inconsistent arrays, or a bad keypoint table (the
+            message names the file).
     """
     gender = gender.lower()
     if gender not in GENDERS:
@@ -75,7 +86,13 @@ def load_body_model(path: str | os.PathLike[str] | None = None, gender: str = "n
         raw = _read_npz(path)
     else:
         raise ConfigError(f"body model file {path}: expected .pkl or .npz")
-    return _to_body_model_data(raw, path, gender)
+    data = _to_body_model_data(raw, path, gender)
+    if keypoint_regressor is None:
+        return data
+    table = load_keypoint_regressor(keypoint_regressor, data.num_vertices, rest_vertices=data.v_template)
+    data = replace(data, coco_regressor=table)
+    data.validate()
+    return data
 
 
 def _find_in_directory(directory: Path, gender: str) -> Path:

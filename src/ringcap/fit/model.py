@@ -94,7 +94,7 @@ def reduced_body(data: BodyModelData, smooth_vertices: int, dtype: torch.dtype =
     # u_kj = sum_v c_kv w_vj x_v / s_kj, linear in beta and in the pose blend: one pseudo-vertex per (k, j) pair.
     cw = data.coco_regressor[:, :, None] * data.weights[None]  # (17, V, 24)
     s_kj = cw.sum(axis=1)
-    pairs_k, pairs_j = np.nonzero(s_kj > 0)
+    pairs_k, pairs_j = np.nonzero(s_kj != 0)  # != 0, not > 0: a learned keypoint table may weigh a vertex negatively
     mix = cw[pairs_k, :, pairs_j] / s_kj[pairs_k, pairs_j][:, None]  # (n_pairs, V), rows sum to 1
     joint_template = data.J_regressor @ data.v_template
     n_s, n_pairs = len(smooth_idx), len(pairs_k)

@@ -87,6 +87,10 @@ class FitSettings:
     """Knobs of :func:`ringcap.fit.fit_bout`.
 
     body_model_path: None for the shipped ringcap model, else an official SMPL file or directory.
+    keypoint_regressor_path: None for the body model's own COCO17 regressor, else a ``.npy`` / ``.npz`` table of
+        the 2D detector's keypoints as vertex combinations, (17, V) in COCO17 order or (25, V) in OpenPose BODY_25
+        order (:func:`ringcap.body.keypoint_tables.load_keypoint_regressor`); every stage that loads the body
+        model uses it.
     gender: ``neutral``, ``male`` or ``female`` (official SMPL files only).
     gmm_path / vposer_path: None for the priors shipped in ``ringcap/fit/assets`` (those of
         ``ringcap.fit.priors.DEFAULT_REPERTOIRE``: trained on the synthetic boxing repertoire, or on boxing and
@@ -124,6 +128,7 @@ class FitSettings:
     """
 
     body_model_path: str | None = None
+    keypoint_regressor_path: str | None = None
     gender: str = "neutral"
     gmm_path: str | None = None
     vposer_path: str | None = None
