@@ -26,3 +26,8 @@ COCO17_BONES: tuple[tuple[int, int], ...] = (
     (5, 7), (7, 9), (6, 8), (8, 10), (5, 6), (11, 12), (5, 11), (6, 12),
     (11, 13), (13, 15), (12, 14), (14, 16), (0, 1), (0, 2), (1, 3), (2, 4),
 )
+
+# OpenPose BODY_25's index of each COCO17 joint (ringcap.io.keypoint_json's import, ringcap.body.keypoint_tables):
+# 0 Nose 1 Neck 2 RShoulder 3 RElbow 4 RWrist 5 LShoulder 6 LElbow 7 LWrist 8 MidHip 9 RHip 10 RKnee 11 RAnkle
+# 12 LHip 13 LKnee 14 LAnkle 15 REye 16 LEye 17 REar 18 LEar 19-24 feet.
+BODY25_TO_COCO17: tuple[int, ...] = (0, 16, 15, 18, 17, 5, 2, 6, 3, 7, 4, 12, 9, 13, 10, 14, 11)

@@ -20,7 +20,7 @@ import numpy as np
 import scipy.sparse
 
 from ringcap.errors import ConfigError
-from ringcap.joints import COCO17
+from ringcap.joints import BODY25_TO_COCO17, COCO17
 
 LAYOUTS = ("read: a .npy array, or a .npz holding it under 'regressor' (or as its only array) or written by "
            "scipy.sparse.save_npz; shape (17, V) in COCO17 order or (25, V) in OpenPose BODY_25 order, V the body "
@@ -146,8 +146,6 @@ def _to_coco17(table: np.ndarray, path: Path, num_vertices: int) -> np.ndarray:
     if not np.all(np.isfinite(table)):
         raise _error(path, "holds NaN or infinite weights")
     if table.shape[0] == NUM_BODY25:
-        from ringcap.io.keypoint_json import BODY25_TO_COCO17  # lazily: the io package pulls in pyarrow
-
         rows = np.asarray(BODY25_TO_COCO17, dtype=np.int64)
     else:
         rows = np.arange(len(COCO17))

@@ -29,13 +29,11 @@ from typing import Any
 import numpy as np
 
 from ringcap.errors import ConfigError, StageError
+from ringcap.joints import BODY25_TO_COCO17
 from ringcap.io.feet2d import Feet2D
 from ringcap.io.keypoints2d import N_JOINTS, Keypoints2D, boxes_from_keypoints
 
-# OpenPose index of each COCO17 joint.
-# BODY_25: 0 Nose 1 Neck 2 RShoulder 3 RElbow 4 RWrist 5 LShoulder 6 LElbow 7 LWrist 8 MidHip 9 RHip 10 RKnee
-#          11 RAnkle 12 LHip 13 LKnee 14 LAnkle 15 REye 16 LEye 17 REar 18 LEar 19-24 feet.
-BODY25_TO_COCO17: tuple[int, ...] = (0, 16, 15, 18, 17, 5, 2, 6, 3, 7, 4, 12, 9, 13, 10, 14, 11)
+# OpenPose index of each COCO17 joint. BODY_25: ringcap.joints.BODY25_TO_COCO17 (the body's keypoint tables read it).
 # COCO-18 (OpenPose "COCO" model): 0 Nose 1 Neck 2 RShoulder 3 RElbow 4 RWrist 5 LShoulder 6 LElbow 7 LWrist 8 RHip
 #          9 RKnee 10 RAnkle 11 LHip 12 LKnee 13 LAnkle 14 REye 15 LEye 16 REar 17 LEar.
 COCO18_TO_COCO17: tuple[int, ...] = (0, 15, 14, 17, 16, 5, 2, 6, 3, 7, 4, 11, 8, 12, 9, 13, 10)
