@@ -336,6 +336,9 @@ def test_track_bout_a_few_frames(body, bout):
     swapped = physics_metrics(result, model, fit, np.stack(gt_joints)[::-1])
     assert swapped["mpjpe_mm"] == pytest.approx(metrics["mpjpe_mm"]) and swapped["mpjpe_mm"] < 100.0
     assert swapped["kinematic_mpjpe_mm"] == pytest.approx(metrics["kinematic_mpjpe_mm"])
+    # the reference the tracker followed, lifted out of the floor the fit was sunk 2 cm into: nearer the truth
+    assert swapped["reference_mpjpe_mm"] == pytest.approx(metrics["reference_mpjpe_mm"])
+    assert metrics["reference_mpjpe_mm"] < metrics["kinematic_mpjpe_mm"] - 5.0
     # acceleration error against a truth that is the simulation plus a known acceleration (2 m/s^2 along x for
     # person 0, 3 m/s^2 along z for person 1): exactly those, in mm/s^2; the fit's against the same truth differs
     t = np.arange(4) / 30.0

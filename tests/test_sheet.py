@@ -102,7 +102,7 @@ def test_config_defaults_and_errors():
     assert config["ingest"] == {"fps_tolerance": 0.01, "max_frame_mismatch": 0}
     assert config["synthetic"]["d1"] == {"seed": 3, "seconds": 8.0, "fps": 30, "n_cameras": 4, "width": 640,
                                          "height": 480, "referee": False, "n_outside": 0,
-                                         "repertoire": "boxing"}
+                                         "repertoire": "boxing", "videos": "rendered"}
     with pytest.raises(ConfigError, match="config key 'ingest.max_frame_mismatch'"):
         validate_config({"bouts": "x", "camera_sets": {}, "ingest": {"max_frame_mismatch": -1}}, CONFIG_SCHEMA)
     with pytest.raises(ConfigError, match="Additional properties"):

@@ -9,9 +9,10 @@ For each bout length (default 10 s, so that ``make bench`` stays minutes; the RE
 files (tracked and untracked, not ignored; ``.venv`` linked) into a scratch directory, writes a config with ONE
 synthetic bout (demo01's seed, 4 cameras 640x480, 30 fps, two boxers; camera set ``all`` with physics) whose 2D
 source is ``ground_truth`` (the true 2D through the ``noise2d`` model: no detector or 2D pose model runs) and runs
-``snakemake --cores N`` on it. The synth stage still renders the videos: the ground truth's visibility and masks
-come from the rendered depth and person ids, and ingest probes the videos; its row is in the sheet, and the totals
-are given with and without it (a real bout is not synthesised; rendering cost 39 CPU s per bout-second at 20 s).
+``snakemake --cores N`` on it. The synth stage renders the person ids and depth (the ground truth's visibility and
+masks come from them) but writes blank videos (``synthetic.<bout>.videos: blank``: grey frames, which ingest
+probes like any video; no colour render); its row is in the sheet, and the totals are given with and without it
+(a real bout is not synthesised; with colour renders synthesis cost 39 CPU s per bout-second at 20 s).
 ``--synth-cache DIR`` keeps each synthesised bout in DIR and later runs of that length read it instead (no synth
 job: the way to compare two segmentations of a 180 s bout without rendering it twice). ``--segment-length`` /
 ``--overlap`` set config ``segments: {length_s, overlap_s}`` (only when given: the workflow's own default applies
@@ -88,7 +89,7 @@ def write_run_config(workdir: Path, seconds: float, segments: dict | None, synth
     config = yaml.safe_load(config_path.read_text(encoding="utf-8"))
     # demo01's settings (config/config.yaml), at this length
     synthetic = {BOUT: {"seed": 1, "seconds": float(seconds), "fps": 30, "n_cameras": len(CAMERAS), "width": 640,
-                        "height": 480}}
+                        "height": 480, "videos": "blank"}}
     config.update(bouts="config/bouts.tsv", camera_sets={"all": []}, physics_camsets=["all"],
                   synthetic={} if synthesised else synthetic)
     if segments is not None:

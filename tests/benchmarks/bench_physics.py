@@ -52,9 +52,9 @@ def kinematic_fit(body, truth: SmplSequence, seconds: float, seed: int) -> SmplS
 
 BASELINE = {"derivative_reuse": False, "derivative_skip": 8, "derivative_window_ends": True, "backward_float32": False,
             "replan_every": 2, "horizon_s": 0.25, "analytic_control_jacobian": False, "parallel": "threads"}
-COMPARED = ("mpjpe_mm", "kinematic_mpjpe_mm", "mpjpe_ref_mm", "penetration_max_mm", "floor_penetration_max_mm",
-            "falls", "lost_frames", "residual_force_pct_median", "residual_force_pct_max", "foot_skate_mm",
-            "accel_error_mm_s2", "kinematic_accel_error_mm_s2", "jitter_mm_s3", "kinematic_jitter_mm_s3")
+COMPARED = ("mpjpe_mm", "kinematic_mpjpe_mm", "reference_mpjpe_mm", "mpjpe_ref_mm", "penetration_max_mm",
+            "floor_penetration_max_mm", "falls", "lost_frames", "residual_force_pct_median", "residual_force_pct_max",
+            "foot_skate_mm", "accel_error_mm_s2", "kinematic_accel_error_mm_s2", "jitter_mm_s3", "kinematic_jitter_mm_s3")
 
 
 def cpu_seconds() -> float:

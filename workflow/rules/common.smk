@@ -4,7 +4,7 @@ import json
 import re
 from pathlib import Path
 
-from ringcap.io.sheet import load_bouts, load_schema, validate_config
+from ringcap.io.sheet import check_synthetic_sources, load_bouts, load_schema, validate_config
 from ringcap.provenance import code_hash_of_script
 from stages import SOURCE_RULES, STAGE_BY_NAME, STAGES  # workflow/rules/stages.py: the stages, declared once
 
@@ -13,6 +13,7 @@ validate_config(config, load_schema(SCHEMAS / "config.schema.yaml"))
 CAMERA_SETS = config["camera_sets"]
 BOUTS = load_bouts(config["bouts"], load_schema(SCHEMAS / "bouts.schema.yaml"), CAMERA_SETS)
 SYNTHETIC = {b: s for b, s in config["synthetic"].items() if b in BOUTS}
+check_synthetic_sources(SYNTHETIC, BOUTS)
 
 
 def _alternatives(names):

@@ -105,6 +105,14 @@ properties:
             walking, turning, bending, reaching, squatting, arms overhead, sitting-like poses and idling
             (ringcap.synth.general) where the boxers would stand, 1.6x further apart, feet on the floor. Opt-in;
             for judging the fit and its pose priors outside the boxing repertoire.
+        videos:
+          type: string
+          enum: [rendered, blank]
+          default: rendered
+          description: rendered (the default) = the cameras' colour images; blank = flat grey frames of the same
+            size and count, for a bout read through the ground_truth 2D source alone (its visibility, boxes and
+            masks still come from the person-id and depth renders; about 3x less synthesis; the cost sheet's long
+            bouts). The video 2D source refuses such a bout.
   ingest:
     type: object
     default: {}

@@ -304,3 +304,12 @@ def _fill_object_defaults(value: dict[str, Any], schema: Mapping[str, Any]) -> N
 
 def _copy(default: Any) -> Any:
     return yaml.safe_load(yaml.safe_dump(default))
+
+
+def check_synthetic_sources(synthetic: Mapping[str, Mapping[str, Any]], bouts: Mapping[str, Bout]) -> None:
+    """A synthetic bout with blank videos (config ``synthetic.<bout>.videos: blank``) has nothing for the detector
+    to see: reading it through the ``video`` 2D source is a ConfigError naming the bout, not an empty result."""
+    for bout_id, settings in synthetic.items():
+        if bout_id in bouts and settings.get("videos") == "blank" and bouts[bout_id].source2d == "video":
+            raise ConfigError(f"bout {bout_id!r}: config synthetic.{bout_id}.videos is 'blank' (grey frames) but "
+                              f"the sheet's source2d is 'video'; use source2d ground_truth, or videos: rendered")

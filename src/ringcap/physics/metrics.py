@@ -175,12 +175,17 @@ def physics_metrics(result: PhysicsResult, model: HumanoidModel, fit: SmplSequen
             raise ValueError(f"{len(roles)} roles for {len(gt_joints)} true persons")
         kin_world = _masked(kinematic_bodies(model, fit)[0], present)
         sim_world = _masked(result.joints, present)
+        ref_world = _masked(result.reference_joints, present) if result.reference_joints is not None else None
         mapping = person_mapping(kin_world.transpose(1, 0, 2, 3), gt_joints.transpose(1, 0, 2, 3))
 
         def against_truth(mine: list[int]) -> dict[str, float]:
             truth = gt_joints[[mapping[k] for k in mine]]
             return {"mpjpe_mm": float(mpjpe_mm(sim_world[mine], truth)),
                     "kinematic_mpjpe_mm": float(mpjpe_mm(kin_world[mine], truth)),
+                    # the floor-consistent reference the tracker followed: how much of the physics' departure
+                    # from the truth its corrections of the fit make, and how much the tracking
+                    **({"reference_mpjpe_mm": float(mpjpe_mm(ref_world[mine], truth))} if ref_world is not None
+                       else {}),
                     "accel_error_mm_s2": _accel_error(sim_world[mine], truth, result.fps),
                     "kinematic_accel_error_mm_s2": _accel_error(kin_world[mine], truth, result.fps),
                     "truth_jitter_mm_s3": jitter_mm_s3(_masked(truth, present[mine]), result.fps)}

@@ -41,7 +41,9 @@ DEPTH_TOLERANCE_M = 0.03  # a keypoint this close behind the rendered surface st
 SELF_OCCLUSION_M = 0.20  # own body this far in front of a keypoint hides it (keypoints sit ~0.1 m inside the skin)
 PEOPLE_STREAM = 20  # the referee's and outside people's random stream: default_rng([seed, PEOPLE_STREAM])
 # settings left out of bout.json when at these values
-OPT_IN_DEFAULTS = {"referee": False, "n_outside": 0, "repertoire": "boxing"}
+OPT_IN_DEFAULTS = {"referee": False, "n_outside": 0, "repertoire": "boxing", "videos": "rendered"}
+VIDEO_MODES = ("rendered", "blank")
+BLANK_GREY = 128  # the value of every pixel of a blank video
 
 
 @dataclass(frozen=True)
@@ -49,7 +51,9 @@ class SynthSettings:
     """What to synthesize. ``frame_offsets`` (one per camera, bout frames, >= 0) or None for synchronized
     videos; ``referee``: a referee in the ring; ``n_outside``: people standing or walking outside the ropes;
     ``repertoire``: ``boxing`` or ``general`` (the two people stand, walk, bend, squat, ... instead of boxing:
-    :func:`ringcap.synth.general.general_bout_motion`)."""
+    :func:`ringcap.synth.general.general_bout_motion`); ``videos``: ``rendered`` or ``blank`` (flat grey frames of
+    the cameras' size and count: a bout for the ``ground_truth`` 2D source alone, whose visibility, boxes and masks
+    still come from the person-id and depth renders; about 3x less synthesis, for the cost sheet's long bouts)."""
 
     bout_id: str
     seed: int
@@ -64,6 +68,7 @@ class SynthSettings:
     referee: bool = False
     n_outside: int = 0
     repertoire: str = "boxing"
+    videos: str = "rendered"
 
     def validate(self) -> None:
         where = f"synth bout {self.bout_id!r}"
@@ -79,6 +84,8 @@ class SynthSettings:
             raise ConfigError(f"{where}: n_outside must be 0..{MAX_OUTSIDE}, got {self.n_outside}")
         if self.repertoire not in ("boxing", "general"):
             raise ConfigError(f"{where}: repertoire must be 'boxing' or 'general', got {self.repertoire!r}")
+        if self.videos not in VIDEO_MODES:
+            raise ConfigError(f"{where}: videos must be one of {VIDEO_MODES}, got {self.videos!r}")
         if self.frame_offsets is not None:
             if len(self.frame_offsets) != self.n_cameras:
                 raise ConfigError(f"{where}: {len(self.frame_offsets)} frame_offsets for {self.n_cameras} cameras")
@@ -144,6 +151,8 @@ def _render_videos(tmp: Path, rig: Rig, people: tuple[BoxerMotion, ...], looks: 
     rows: dict[str, list] = {k: [] for k in ("frame", "bout_frame", "camera", "person", "x_px", "y_px", "depth_m",
                                              "visible", "occluded_by", *gt.BOX_COLUMNS, "mask_area_px", "mask_rle")}
     writers = []
+    rendered = settings.videos == "rendered"
+    blank = np.full((rig.cameras[0].image_size[1], rig.cameras[0].image_size[0], 3), BLANK_GREY, dtype=np.uint8)
     try:
         for cam in rig:
             path = tmp / "videos" / f"{cam.name}.mp4"
@@ -157,8 +166,8 @@ def _render_videos(tmp: Path, rig: Rig, people: tuple[BoxerMotion, ...], looks: 
                 for c, cam in enumerate(rig):
                     if f < offsets[c]:
                         continue
-                    views = renderer.render(c)
-                    writers[c].write(np.ascontiguousarray(views.rgb[..., ::-1]))
+                    views = renderer.render(c, rgb=rendered)
+                    writers[c].write(blank if views.rgb is None else np.ascontiguousarray(views.rgb[..., ::-1]))
                     for p in range(len(people)):
                         uv = cam.project(coco17[p, f])
                         depth = cam.world_to_camera(coco17[p, f])[:, 2]

@@ -19,10 +19,10 @@ from ringcap.synth.scene import BoxerLook, SceneCamera, build_scene, mujoco, ope
 
 @dataclass(frozen=True)
 class Views:
-    """One frame of one camera: ``rgb`` (H, W, 3) uint8, ``person`` (H, W) int8 person id or -1, ``depth_m``
-    (H, W) float32 distance along the optical axis (m; inf where nothing was drawn)."""
+    """One frame of one camera: ``rgb`` (H, W, 3) uint8 (None when not rendered), ``person`` (H, W) int8 person id
+    or -1, ``depth_m`` (H, W) float32 distance along the optical axis (m; inf where nothing was drawn)."""
 
-    rgb: np.ndarray
+    rgb: np.ndarray | None
     person: np.ndarray
     depth_m: np.ndarray
 
@@ -98,12 +98,13 @@ class RingRenderer:
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)
 
-    def render(self, camera_index: int) -> Views:
-        """Render the current pose through camera ``camera_index`` of the rig (distorted image)."""
+    def render(self, camera_index: int, rgb: bool = True) -> Views:
+        """Render the current pose through camera ``camera_index`` of the rig (distorted image); ``rgb=False``
+        renders the person ids and depth alone (the colour image is most of the cost: about 3x the other two)."""
         r, name = self._renderer, self.rig.cameras[camera_index].name
         mx, my = self.maps[camera_index]
         r.update_scene(self.data, camera=name)
-        rgb = r.render()
+        colour = r.render() if rgb else None
         r.enable_segmentation_rendering()
         seg = r.render()
         r.disable_segmentation_rendering()
@@ -117,7 +118,8 @@ class RingRenderer:
         person[is_geom] = self._lut_geom[objid[is_geom]]
         person[is_skin] = self._lut_skin[objid[is_skin]]
         depth = np.where(objid >= 0, depth, np.inf).astype(np.float32)
-        rgb_d = cv2.remap(rgb, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        rgb_d = (None if colour is None else
+                 cv2.remap(colour, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE))
         person_d = cv2.remap(person, mx, my, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=-1)
         depth_d = cv2.remap(depth, mx, my, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=np.inf)
         return Views(rgb_d, person_d, depth_d)
