@@ -31,3 +31,7 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$want" ]; then
   "$VENV/bin/pip" install -q --no-deps -e .
   echo "$want" > "$STAMP"
 fi
+
+# 3. The third-party models for real footage (MediaPipe BlazePose, Apache-2.0) out of PyPI's mediapipe wheel; a
+#    no-op once their hashes match (envs/install_models.py).
+"$VENV/bin/python" envs/install_models.py

@@ -8,9 +8,16 @@ from ringcap.pose2d import PoseSettings
 from ringcap.provenance import model_hash
 
 VIDEO_BOUTS = _alternatives(bouts_with_source("video"))
-# Content hashes of the configured ONNX models (a param): replacing a model file re-runs what it made.
-DETECTOR_MODEL = config.get("tracking", {}).get("detector", {}).get("model", DetectorSettings.model)
-POSE_MODEL = config.get("pose2d", {}).get("model", PoseSettings.model)
+# Content hashes of the configured model files (a param): replacing a model file re-runs what it made. BlazePose
+# (.tflite, LiteRT) reads two files in each rule: the detector's landmark model, the pose model's region detector.
+_DETECTOR = config.get("tracking", {}).get("detector", {})
+_POSE = config.get("pose2d", {})
+DETECTOR_MODELS = [_DETECTOR.get("model", DetectorSettings.model)]
+if DetectorSettings(model=DETECTOR_MODELS[0], family=_DETECTOR.get("family", "auto")).is_blazepose:
+    DETECTOR_MODELS.append(_DETECTOR.get("landmark_model", DetectorSettings.landmark_model))
+POSE_MODELS = [_POSE.get("model", PoseSettings.model)]
+if PoseSettings(model=POSE_MODELS[0], family=_POSE.get("family", "auto")).is_blazepose:
+    POSE_MODELS.append(_POSE.get("region_model", PoseSettings.region_model))
 
 
 rule track:
@@ -27,7 +34,7 @@ rule track:
         n_in_ring=lambda wc: BOUTS[wc.bout].n_in_ring,  # ids the tracker may give: boxers and referees
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
         code=script_code("../scripts/track.py"),
-        model=lambda wc: model_hash(DETECTOR_MODEL),
+        model=lambda wc: [model_hash(m) for m in DETECTOR_MODELS],
     log:
         "logs/track/{bout}/{camera}.log",
     benchmark:
@@ -57,7 +64,7 @@ rule pose2d:
         # A bout with both videos and imported keypoints: the keypoints are the QA's reference (recall, PCK).
         reference=lambda wc: [BOUTS[wc.bout].keypoints.get(wc.camera, ""), BOUTS[wc.bout].keypoints_format],
         code=script_code("../scripts/pose2d.py"),
-        model=lambda wc: model_hash(POSE_MODEL),
+        model=lambda wc: [model_hash(m) for m in POSE_MODELS],
     log:
         "logs/pose2d/{bout}/{camera}.log",
     benchmark:

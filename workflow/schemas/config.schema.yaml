@@ -445,15 +445,22 @@ properties:
           family:
             description: 'Output layout: `yolox` (one output (1, N, 5 + C): cx, cy, w, h, objectness, class scores),
               `rtmdet` (mmdeploy `dets` (1, N, 5) x0, y0, x1, y1, score and `labels` (1, N)), `yolov8` (one output
-              (1, 4 + C, N): cx, cy, w, h, class scores), or `auto` (from the graph''s outputs); it sets the defaults
-              of channel_order, mean, std and letterbox_center.'
+              (1, 4 + C, N): cx, cy, w, h, class scores), `blazepose` (MediaPipe BlazePose''s detector, a .tflite
+              file run with LiteRT; config/models/blazepose.yaml), or `auto` (from the graph''s outputs; a .tflite
+              file is blazepose); it sets the defaults of channel_order, mean, std and letterbox_center.'
             type: string
             enum:
             - auto
             - yolox
             - rtmdet
             - yolov8
+            - blazepose
             default: auto
+          landmark_model:
+            description: blazepose family only - BlazePose's full-body landmark model (.tflite, LiteRT), whose 33
+              landmarks' extent is each detected person's box; a path or the name setup installed it under.
+            type: string
+            default: mediapipe/pose_landmark_full.tflite
           input_hw:
             description: Input height and width used when the model's input shape is dynamic, px.
             type: array
@@ -668,14 +675,24 @@ properties:
         default: ringcap_pose.onnx
       family:
         description: 'Output layout: `heatmap` (one output (B, K, h, w)), `simcc` (`simcc_x` (B, K, Wx) and
-          `simcc_y` (B, K, Hy), RTMPose), or `auto` (from the graph''s outputs). K = 17 (COCO), 26 (Halpe) or
-          133 (COCO-WholeBody): the first 17 keypoints are read.'
+          `simcc_y` (B, K, Hy), RTMPose; K = 17 (COCO), 26 (Halpe) or 133 (COCO-WholeBody): the first 17
+          keypoints are read), `blazepose` (MediaPipe BlazePose''s full-body
+          landmark model, a .tflite file run with LiteRT, 33 landmarks regressed in crop px; it needs input_hw
+          [256, 256], mean [0, 0, 0], std [255, 255, 255]: config/models/blazepose.yaml), or `auto` (from the
+          graph''s outputs; a .tflite file is blazepose).'
         type: string
         enum:
         - auto
         - heatmap
         - simcc
+        - blazepose
         default: auto
+      region_model:
+        description: blazepose family only - BlazePose's person detector (.tflite, LiteRT), run on each tracked
+          box's neighbourhood to turn the person upright for the landmark model; a path or the name setup
+          installed it under.
+        type: string
+        default: mediapipe/pose_detection.tflite
       input_hw:
         description: Input height and width used when the model's input shape is dynamic, px.
         type: array

@@ -10,7 +10,9 @@ settings; the input size and layout (NCHW or NHWC) from its image input. Every f
   above ``score_threshold`` mapped back through the letterbox, clipped to the frame, small ones dropped, then NMS
   (``cv2.dnn.NMSBoxes``; harmless after an export's own NMS, and the same rule for every family).
 
-The shipped demo detector ``models/assets/ringcap_detector.onnx`` is a raw YOLOX export with one stride (8).
+The shipped demo detector ``models/assets/ringcap_detector.onnx`` is a raw YOLOX export with one stride (8). A
+``.tflite`` model (family ``blazepose``, chosen by ``auto`` from the suffix) is MediaPipe BlazePose's detector, run
+with LiteRT (:mod:`ringcap.detect.blazepose`); :func:`make_detector` builds either.
 """
 
 from __future__ import annotations
@@ -20,12 +22,14 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ringcap.detect.blazepose import BlazePoseBoxes
 from ringcap.detect.families import (FAMILIES, FAMILY_PREPROCESSING, Preprocessing, dets_candidates, detect_family,
                                      yolov8_candidates, yolox_candidates)
 from ringcap.detect.runtime import model_io, open_session
 from ringcap.errors import ConfigError, StageError
 
 PAD_VALUE = 114
+BLAZEPOSE = "blazepose"
 
 
 @dataclass(frozen=True)
@@ -34,7 +38,10 @@ class DetectorSettings:
     model family's defaults (:data:`ringcap.detect.families.FAMILY_PREPROCESSING`)."""
 
     model: str = "ringcap_detector.onnx"  # path, or the name of a shipped asset
-    family: str = "auto"  # "auto" (from the graph's outputs), "yolox", "rtmdet" or "yolov8"
+    # "auto" (from the graph's outputs; a .tflite file: blazepose), "yolox", "rtmdet", "yolov8" or "blazepose"
+    family: str = "auto"
+    # blazepose: the landmark model whose landmarks' extent is each person's box
+    landmark_model: str = "mediapipe/pose_landmark_full.tflite"
     input_hw: tuple[int, int] = (256, 320)  # px, used when the model's input shape is dynamic
     channel_order: str = "auto"  # "auto" (the family's), "bgr" or "rgb"
     mean: tuple[float, ...] = ()  # per channel (in channel_order), 0..255 scale; empty: the family's
@@ -53,8 +60,9 @@ class DetectorSettings:
         self.validate()
 
     def validate(self) -> None:
-        if self.family not in ("auto", *FAMILIES):
-            raise ConfigError(f"detection.family must be auto, {', '.join(FAMILIES)}; got {self.family!r}")
+        if self.family not in ("auto", *FAMILIES, BLAZEPOSE):
+            raise ConfigError(f"detection.family must be auto, {', '.join(FAMILIES)} or {BLAZEPOSE}; got "
+                              f"{self.family!r}")
         if self.channel_order not in ("auto", "bgr", "rgb"):
             raise ConfigError(f"detection.channel_order must be 'auto', 'bgr' or 'rgb', got {self.channel_order!r}")
         if len(self.mean) != len(self.std) or len(self.mean) not in (0, 3):
@@ -67,6 +75,11 @@ class DetectorSettings:
             raise ConfigError("detection.strides must list the pyramid strides when outputs are not decoded")
         if self.person_class < 0:
             raise ConfigError(f"detection.person_class must be >= 0, got {self.person_class}")
+
+    @property
+    def is_blazepose(self) -> bool:
+        """The model is MediaPipe BlazePose's detector (named, or ``auto`` and a ``.tflite`` file)."""
+        return self.family == BLAZEPOSE or (self.family == "auto" and self.model.lower().endswith(".tflite"))
 
     def preprocessing(self, family: str) -> Preprocessing:
         """The input conventions for ``family``: these settings where given, else the family's defaults."""
@@ -202,3 +215,8 @@ class Detector:
         outputs = self.session.run(None, {self.input_name: self.io.to_input(blob)})
         boxes, scores = self.candidates(outputs)
         return finish_boxes(boxes, scores, r, pad, (frame_bgr.shape[1], frame_bgr.shape[0]), self.settings)
+
+
+def make_detector(settings: DetectorSettings) -> Detector | BlazePoseBoxes:
+    """The detector ``settings`` name: BlazePose's (LiteRT) for ``blazepose``, else an ONNX export's."""
+    return BlazePoseBoxes(settings) if settings.is_blazepose else Detector(settings)

@@ -7,6 +7,11 @@ mean/std (mmpose's and RTMPose's; both from the settings). Outputs: ``heatmap`` 
 DARK (or the quarter-pixel shift), or ``simcc`` ``simcc_x``/``simcc_y`` decoded by their argmax over
 ``simcc_split_ratio`` bins per input px (RTMPose); the first 17 (COCO) keypoints are kept, optionally averaged with
 the flipped crop's, and mapped back to frame px.
+
+A ``.tflite`` model (family ``blazepose``) is MediaPipe BlazePose's full-body landmark model, run with LiteRT per
+frame (:meth:`PoseEstimator.estimate_boxes`): each box's region found by BlazePose's detector (``region_model``) and
+turned upright, its 33 landmarks regressed in crop px give the COCO17 keypoints, each scored by its visibility
+times the crop's pose presence (``config/models/blazepose.yaml``).
 """
 
 from __future__ import annotations
@@ -18,6 +23,9 @@ import numpy as np
 from ringcap.detect.runtime import model_io, open_session
 from ringcap.errors import ConfigError, StageError
 from ringcap.joints import COCO17_FLIP
+from ringcap.models import resolve_model_path
+from ringcap.models.blazepose import (BLAZEPOSE_TO_COCO17, LANDMARK_INPUT, BlazePoseDetector, BlazePoseLandmarks,
+                                      PersonRegion, region_of)
 from ringcap.pose2d.crop import (box_center_scale, crop_affines, heatmap_to_frame, normalization_tables,
                                  normalize_crops, normalized_crops, warp_crops)
 from ringcap.pose2d.decode import decode_heatmaps, flip_back
@@ -25,6 +33,8 @@ from ringcap.pose2d.families import POSE_FAMILIES, pose_family, simcc_outputs
 from ringcap.pose2d.simcc import decode_simcc, flip_back_simcc
 
 N_KEYPOINTS = 17
+BLAZEPOSE = "blazepose"
+BLAZEPOSE_NORMALISATION = ((0.0, 0.0, 0.0), (255.0, 255.0, 255.0))  # mean, std: RGB values / 255
 
 
 @dataclass(frozen=True)
@@ -32,7 +42,10 @@ class PoseSettings:
     """How to run the top-down pose model. Defaults fit the shipped demo model (and ViTPose / RTMPose exports)."""
 
     model: str = "ringcap_pose.onnx"  # path, or the name of a shipped asset
-    family: str = "auto"  # "auto" (from the graph's outputs), "heatmap" or "simcc"
+    # "auto" (from the graph's outputs; a .tflite file: blazepose), "heatmap", "simcc" or "blazepose"
+    family: str = "auto"
+    # blazepose: BlazePose's detector, which turns each box's neighbourhood into the landmark model's upright region
+    region_model: str = "mediapipe/pose_detection.tflite"
     input_hw: tuple[int, int] = (256, 192)  # px, used when the model's input shape is dynamic
     padding: float = 1.25  # box enlargement before the crop
     channel_order: str = "rgb"  # channel order the model reads ("rgb": mmpose, RTMPose; "bgr")
@@ -55,8 +68,8 @@ class PoseSettings:
         self.validate()
 
     def validate(self) -> None:
-        if self.family not in ("auto", *POSE_FAMILIES):
-            raise ConfigError(f"pose2d.family must be auto, heatmap or simcc, got {self.family!r}")
+        if self.family not in ("auto", *POSE_FAMILIES, BLAZEPOSE):
+            raise ConfigError(f"pose2d.family must be auto, heatmap, simcc or blazepose, got {self.family!r}")
         if self.decode not in ("dark", "quarter", "argmax"):
             raise ConfigError(f"pose2d.decode must be dark, quarter or argmax, got {self.decode!r}")
         if self.blur_kernel % 2 == 0 or self.blur_kernel < 1:
@@ -73,6 +86,22 @@ class PoseSettings:
             raise ConfigError("pose2d.simcc_split_ratio must be > 0 and simcc_score 'min' or 'mean'")
 
 
+    @property
+    def is_blazepose(self) -> bool:
+        """The model is MediaPipe BlazePose's landmark model (named, or ``auto`` and a ``.tflite`` file)."""
+        return self.family == BLAZEPOSE or (self.family == "auto" and self.model.lower().endswith(".tflite"))
+
+    def check_blazepose(self) -> None:
+        """BlazePose reads 256 x 256 RGB crops in [0, 1]: other input settings are a ConfigError saying what to set."""
+        mean, std = BLAZEPOSE_NORMALISATION
+        if (self.channel_order != "rgb" or tuple(self.mean) != mean or tuple(self.std) != std
+                or tuple(self.input_hw) != (LANDMARK_INPUT, LANDMARK_INPUT)):
+            raise ConfigError(f"pose2d.model {self.model!r} is BlazePose's landmark model: set pose2d.input_hw "
+                              f"[256, 256], channel_order rgb, mean [0, 0, 0], std [255, 255, 255] "
+                              f"(config/models/blazepose.yaml); got input_hw {list(self.input_hw)}, channel_order "
+                              f"{self.channel_order}, mean {list(self.mean)}, std {list(self.std)}")
+
+
 class PoseEstimator:
     """``estimate(crops, center, scale)`` on uint8 crops from ``crops_of(frame, boxes)``, or ``infer(blob, center,
     scale)`` on the normalised crops of ``blob_of(frame, boxes)`` (the stage's path: crop and normalisation fused).
@@ -81,13 +110,21 @@ class PoseEstimator:
     def __init__(self, settings: PoseSettings) -> None:
         settings.validate()
         self.settings = settings
+        self._tables = normalization_tables(settings.mean, settings.std, settings.channel_order)
+        self._fixed_batch: int | None = None
+        if settings.is_blazepose:
+            settings.check_blazepose()
+            self.family, self.input_hw = BLAZEPOSE, (LANDMARK_INPUT, LANDMARK_INPUT)
+            self.blazepose = BlazePoseLandmarks(resolve_model_path(settings.model), settings.threads)
+            self.region_detector = BlazePoseDetector(resolve_model_path(settings.region_model),
+                                                     threads=settings.threads)
+            return
         self.session = open_session(settings.model, settings.providers, settings.threads)
         self.io = model_io(self.session, settings.model, "pose model")
         self.input_name = self.io.input_name
         self.input_hw = self.io.input_hw(settings.input_hw)
         self.family = pose_family(self.io, settings.family)
         self._fixed_batch = self.io.fixed_batch
-        self._tables = normalization_tables(settings.mean, settings.std, settings.channel_order)
         picked = (simcc_outputs(self.io) or (0, 1)) if self.family == "simcc" else (0,)
         self._outputs = [self.io.outputs[i][0] for i in picked]
         if self.family == "simcc":
@@ -168,6 +205,8 @@ class PoseEstimator:
         that it can overlap the next batch's preparation in another thread: onnxruntime releases the GIL)."""
         if len(blob) == 0:
             return np.zeros((0, 17, 2), np.float32), np.zeros((0, 17), np.float32)
+        if self.family == BLAZEPOSE:
+            raise StageError(f"pose model {self.settings.model!r} (BlazePose) runs on frames: estimate_boxes")
         outs = self.run_outputs(blob)
         flipped = self.run_outputs(np.ascontiguousarray(blob[..., ::-1])) if self.settings.flip_test else None
         if self.family == "simcc":
@@ -184,3 +223,30 @@ class PoseEstimator:
             locs, scores = decode_heatmaps(heat, self.settings.decode, self.settings.blur_kernel)
             xy = heatmap_to_frame(locs, center, scale, heat.shape[2:])
         return xy.astype(np.float32), scores.astype(np.float32)
+
+    def estimate_boxes(self, frame_bgr: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """BlazePose on one frame's boxes (N, 4) px -> COCO17 keypoints (N, 17, 2) frame px, scores (N, 17).
+
+        The landmark model needs the person turned upright (a lunging or falling person's unrotated crop is
+        misread), so each box's square neighbourhood (long side x ``padding``) goes through BlazePose's detector
+        first: its region whose hip centre lies in the box, nearest the box's centre, sets the crop's centre, size
+        and rotation; without one, the unrotated square around the box."""
+        rgb = np.ascontiguousarray(frame_bgr[..., ::-1])
+        h, w = rgb.shape[:2]
+        xy = np.full((len(boxes), N_KEYPOINTS, 2), np.nan, np.float32)
+        scores = np.zeros((len(boxes), N_KEYPOINTS), np.float32)
+        for i, box in enumerate(np.asarray(boxes, np.float64).reshape(-1, 4)):
+            centre, side = (box[:2] + box[2:]) / 2, float(max(box[2] - box[0], box[3] - box[1]) * self.settings.padding)
+            x0, y0 = (int(max(v, 0)) for v in centre - side / 2)
+            x1, y1 = int(min(centre[0] + side / 2, w)), int(min(centre[1] + side / 2, h))
+            region = PersonRegion(0.0, np.repeat(centre[None], 4, axis=0), centre, side, 0.0)
+            if x1 - x0 >= 8 and y1 - y0 >= 8:
+                inside = [r for r in self.region_detector.regions(rgb[y0:y1, x0:x1])
+                          if np.all((r.centre + (x0, y0) >= box[:2]) & (r.centre + (x0, y0) <= box[2:]))]
+                if inside:
+                    best = min(inside, key=lambda r: float(np.linalg.norm(r.centre + (x0, y0) - centre)))
+                    region = region_of(best.score, best.keypoints + np.array([x0, y0], np.float64))
+            marks, visibility, presence = self.blazepose.in_region(rgb, region)
+            xy[i] = marks[list(BLAZEPOSE_TO_COCO17)]
+            scores[i] = visibility[list(BLAZEPOSE_TO_COCO17)] * presence
+        return xy, scores

@@ -16,7 +16,7 @@ from ringcap.eval.keypoints2d import pck
 from ringcap.eval.tracking import box_iou
 from ringcap.io.ground_truth import fixed_list_to_numpy
 from ringcap.io.keypoints2d import Keypoints2D
-from ringcap.pose2d.estimator import PoseEstimator, PoseSettings
+from ringcap.pose2d.estimator import BLAZEPOSE, PoseEstimator, PoseSettings
 from ringcap.track.frames import video_frames
 from ringcap.track.table import Tracks
 
@@ -81,6 +81,10 @@ def pose_frames(frames: Iterable[tuple[int, np.ndarray | None]], tracks: Tracks,
                 continue
             idx = order[np.searchsorted(frames_sorted, index, "left"):
                         np.searchsorted(frames_sorted, index, "right")]
+            if estimator.family == BLAZEPOSE:  # per frame: each box's region comes from the frame (no batches)
+                in_flight.append((_done(estimator.estimate_boxes(image, tracks.box[idx])), idx))
+                collect()
+                continue
             batches[0].add(image, tracks.box[idx], idx)
             if batches[0].frames >= FRAMES_PER_BATCH:
                 flush(worker)

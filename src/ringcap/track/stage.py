@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from ringcap.detect import Detector, DetectorSettings
+from ringcap.detect import DetectorSettings, make_detector
 from ringcap.errors import ConfigError, StageError, VideoError
 from ringcap.eval.tracking import tracking_metrics
 from ringcap.io.ground_truth import roles_of
@@ -47,7 +47,7 @@ def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStag
                  ) -> tuple[Tracks, dict[str, Any]]:
     """Detect and track every frame of one video -> (tracks, info with ``n_frames``, ``bad_frames``,
     ``empty_spans`` (frame ranges without any detection, video frames))."""
-    detector = Detector(settings.detector)
+    detector = make_detector(settings.detector)
     tracker = Tracker(settings.tracker, max_tracks=n_persons)
     rows: dict[str, list] = {"frame": [], "track_id": [], "box": [], "score": [], "hist": []}
     bad: list[int] = []

@@ -1,0 +1,134 @@
+"""The video 2D source on the real Pose2Sim videos (issue 18's must-show): per camera, the man's recall (a tracked
+box at IoU >= 0.5 with the extent of his OpenPose keypoints of confidence > 0.3) and PCK@0.1 (his confident
+keypoints within 0.1 x that extent's diagonal of the matched row's), for each model set given, in one run.
+
+    .venv/bin/python tests/benchmarks/bench_real_2d.py [CONFIG.yaml ...] [--cameras cam01,cam02] [--frames N]
+
+Each CONFIG is a model file of ``config/models/`` (its ``tracking`` and ``pose2d`` sections); ``demo`` (the
+default first entry) is the shipped demo models trained on synthetic renders. The stages run in-process as the
+workflow runs them (``track_camera`` with two ids, as the bout's sheet row asks, then ``pose_camera``). The
+reference is the bout's OpenPose JSON; "the man" is, per frame, its largest person by keypoint extent that is not
+the planted distractor (this dataset's README: confidence exactly 1.0 on each of its joints). The other reference
+persons (the bystander in cam01 and cam02) are in ``all persons``. Prints a table and JSON; a measurement, not a
+test (never tune on these videos: they are the test set).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+import yaml  # noqa: E402
+
+from ringcap.io.keypoint_json import read_openpose_dir  # noqa: E402
+from ringcap.io.keypoints2d import Keypoints2D  # noqa: E402
+from ringcap.pose2d import reference_metrics  # noqa: E402
+from ringcap.pose2d.estimator import PoseSettings  # noqa: E402
+from ringcap.pose2d.stage import pose_camera  # noqa: E402
+from ringcap.settings import parse_settings  # noqa: E402
+from ringcap.track import TrackStageSettings, track_camera  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[2]
+DATA = REPO.parent / "shared" / "realdata" / "pose2sim-demo-multiperson"
+CAMERAS = ("cam01", "cam02", "cam03", "cam04")
+N_IDS = 2  # the sheet's n_boxers for this bout (config/bouts-pose2sim-video.tsv)
+
+
+def the_man(reference: Keypoints2D) -> np.ndarray:
+    """Row indices of the reference's main person: per frame its largest person (keypoint extent) with at least 4
+    keypoints of confidence > 0.3 that is not the planted distractor (all of them exactly 1.0)."""
+    rows = []
+    for f in np.unique(reference.frame):
+        best, size = None, 0.0
+        for i in np.flatnonzero(reference.frame == f):
+            conf = reference.confidence[i] > 0.3
+            if conf.sum() < 4 or np.all(reference.confidence[i][conf] == 1.0):
+                continue
+            xy = reference.xy[i][conf]
+            if (d := float(np.hypot(*(xy.max(0) - xy.min(0))))) > size:
+                best, size = i, d
+        if best is not None:
+            rows.append(best)
+    return np.asarray(rows, dtype=np.int64)
+
+
+def model_sections(config: str) -> tuple[dict, dict]:
+    if config == "demo":
+        return {}, {}
+    data = yaml.safe_load(Path(config).read_text(encoding="utf-8"))
+    return data.get("tracking", {}), data.get("pose2d", {})
+
+
+def measure(config: str, cameras: tuple[str, ...], n_frames: int | None) -> dict:
+    tracking, pose = model_sections(config)
+    track_settings = parse_settings(TrackStageSettings, tracking, "tracking")
+    pose_settings = parse_settings(PoseSettings, pose, "pose2d")
+    out = {}
+    for cam in cameras:
+        video = DATA / "videos" / f"{cam}.mp4"
+        start = time.perf_counter()
+        tracks, info = track_camera(video, cam, track_settings, n_frames=n_frames, n_persons=N_IDS, fps=60.0)
+        kp = pose_camera(video, tracks, pose_settings, n_frames=n_frames)
+        seconds = time.perf_counter() - start
+        reference = read_openpose_dir(DATA / "pose_openpose_body25" / f"{cam}_json", cam)
+        if n_frames is not None:
+            reference = reference.select(np.flatnonzero(reference.frame < n_frames))
+        man = reference_metrics(kp, reference.select(the_man(reference)))
+        everyone = reference_metrics(kp, reference)
+        # the man's track ids: one id for him throughout means no switch
+        ids = _ids_on(kp, reference.select(the_man(reference)))
+        out[cam] = {"man_recall50": man["reference_recall50"], "man_pck10": man["reference_pck10"],
+                    "man_frames": man["reference_persons"], "man_track_ids": ids,
+                    "all_recall50": everyone["reference_recall50"], "all_pck10": everyone["reference_pck10"],
+                    "detections": int(len(kp)), "frames": int(info["n_frames"]), "seconds": round(seconds, 1)}
+    return out
+
+
+def _ids_on(kp: Keypoints2D, man: Keypoints2D) -> dict[str, int]:
+    """How many of the man's frames each track id covers (its box at IoU >= 0.5 with his keypoint extent)."""
+    counts: dict[str, int] = {}
+    for i in range(len(man)):
+        conf = man.confidence[i] > 0.3
+        xy = man.xy[i][conf]
+        ref = np.concatenate([xy.min(0), xy.max(0)])
+        rows = np.flatnonzero(kp.frame == man.frame[i])
+        if not len(rows):
+            continue
+        b = kp.box[rows].astype(np.float64)
+        lo, hi = np.maximum(b[:, :2], ref[:2]), np.minimum(b[:, 2:], ref[2:])
+        inter = np.prod(np.clip(hi - lo, 0, None), axis=1)
+        iou = inter / (np.prod(b[:, 2:] - b[:, :2], axis=1) + np.prod(ref[2:] - ref[:2]) - inter)
+        if iou.max() >= 0.5:
+            tid = str(int(kp.track_id[rows[int(np.argmax(iou))]]))
+            counts[tid] = counts.get(tid, 0) + 1
+    return counts
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("configs", nargs="*", default=["demo", str(REPO / "config" / "models" / "blazepose.yaml")])
+    ap.add_argument("--cameras", default=",".join(CAMERAS))
+    ap.add_argument("--frames", type=int, default=None, help="only the first N frames of each video")
+    args = ap.parse_args()
+    if not DATA.is_dir():
+        sys.exit(f"real data absent: {DATA}")
+    cameras = tuple(args.cameras.split(","))
+    results = {config: measure(config, cameras, args.frames) for config in args.configs}
+    print(f"{'models':<22}{'camera':<8}{'man recall50':>14}{'man PCK@0.1':>13}{'all recall50':>14}"
+          f"{'ids on him':>16}{'s':>7}")
+    for config, per_camera in results.items():
+        for cam, m in per_camera.items():
+            print(f"{Path(config).stem:<22}{cam:<8}{m['man_recall50']:>14.2f}{m['man_pck10']:>13.2f}"
+                  f"{m['all_recall50']:>14.2f}{json.dumps(m['man_track_ids']):>16}{m['seconds']:>7.1f}")
+    print(json.dumps(results, indent=1))
+
+
+if __name__ == "__main__":
+    main()
