@@ -43,6 +43,7 @@ PEOPLE_STREAM = 20  # the referee's and outside people's random stream: default_
 # settings left out of bout.json when at these values
 OPT_IN_DEFAULTS = {"referee": False, "n_outside": 0, "repertoire": "boxing", "videos": "rendered"}
 VIDEO_MODES = ("rendered", "blank")
+FORWARD_CHUNK_FRAMES = 512  # body-model frames per batch (bounds memory on long bouts)
 BLANK_GREY = 128  # the value of every pixel of a blank video
 
 
@@ -207,8 +208,11 @@ def synthesize_bout(settings: SynthSettings, out_dir: Path, body: BodyModelData 
     offsets = settings.frame_offsets or (0,) * settings.n_cameras
     T, P = motion.n_frames, len(people)
     smpl24, coco17 = np.zeros((P, T, 24, 3)), np.zeros((P, T, 17, 3))
-    for p, b in enumerate(people):
-        _, smpl24[p], coco17[p] = forward_numpy(data, b.shape.betas, b.global_orient, b.body_pose, b.transl)
+    for p, b in enumerate(people):  # in chunks of frames: the whole bout's skinning at once held 8.8 GB at 180 s
+        for start in range(0, T, FORWARD_CHUNK_FRAMES):
+            sl = slice(start, start + FORWARD_CHUNK_FRAMES)
+            _, smpl24[p, sl], coco17[p, sl] = forward_numpy(data, b.shape.betas, b.global_orient[sl],
+                                                            b.body_pose[sl], b.transl[sl])
 
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".tmp", dir=out_dir.parent))
