@@ -85,7 +85,6 @@ class PoseSettings:
         if self.simcc_split_ratio <= 0 or self.simcc_score not in ("min", "mean"):
             raise ConfigError("pose2d.simcc_split_ratio must be > 0 and simcc_score 'min' or 'mean'")
 
-
     @property
     def is_blazepose(self) -> bool:
         """The model is MediaPipe BlazePose's landmark model (named, or ``auto`` and a ``.tflite`` file)."""
@@ -236,7 +235,8 @@ class PoseEstimator:
         xy = np.full((len(boxes), N_KEYPOINTS, 2), np.nan, np.float32)
         scores = np.zeros((len(boxes), N_KEYPOINTS), np.float32)
         for i, box in enumerate(np.asarray(boxes, np.float64).reshape(-1, 4)):
-            centre, side = (box[:2] + box[2:]) / 2, float(max(box[2] - box[0], box[3] - box[1]) * self.settings.padding)
+            centre = (box[:2] + box[2:]) / 2
+            side = float(max(box[2] - box[0], box[3] - box[1]) * self.settings.padding)
             x0, y0 = (int(max(v, 0)) for v in centre - side / 2)
             x1, y1 = int(min(centre[0] + side / 2, w)), int(min(centre[1] + side / 2, h))
             region = PersonRegion(0.0, np.repeat(centre[None], 4, axis=0), centre, side, 0.0)
