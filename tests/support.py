@@ -151,3 +151,22 @@ def two_boxer_sequence(body, seconds: float, seed: int, fps: float = 30.0):
                                                                      T, 0), cat("action"), cat("planted"),
                           np.tile(motion.clinch, 2))
     return SmplSequence.from_table(table)
+
+
+def pose2sim_main_person(reference) -> np.ndarray:  # noqa: ANN001 (ringcap.io.keypoints2d.Keypoints2D)
+    """Row indices of the Pose2Sim bout's man in its OpenPose keypoints: per frame the largest person (keypoint
+    extent) with at least 4 keypoints of confidence > 0.3 that is not the planted distractor (its realdata README:
+    confidence exactly 1.0 on each of its joints)."""
+    rows = []
+    for f in np.unique(reference.frame):
+        best, size = None, 0.0
+        for i in np.flatnonzero(reference.frame == f):
+            conf = reference.confidence[i] > 0.3
+            if conf.sum() < 4 or np.all(reference.confidence[i][conf] == 1.0):
+                continue
+            xy = reference.xy[i][conf]
+            if (d := float(np.hypot(*(xy.max(0) - xy.min(0))))) > size:
+                best, size = i, d
+        if best is not None:
+            rows.append(best)
+    return np.asarray(rows, dtype=np.int64)

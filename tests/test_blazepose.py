@@ -17,6 +17,7 @@ from ringcap.models import resolve_model_path
 from ringcap.models.blazepose import (ANCHORS, DETECTOR_INPUT, BlazePoseDetector, BlazePoseLandmarks,
                                       decode_detections, region_affine, region_of, ssd_anchor_centres)
 from ringcap.pose2d.estimator import PoseEstimator, PoseSettings
+from support import pose2sim_main_person
 
 REALDATA = __import__("conftest").REALDATA / "pose2sim-demo-multiperson"
 DETECTOR = "mediapipe/pose_detection.tflite"
@@ -96,19 +97,11 @@ def _frame(camera: str, index: int) -> np.ndarray:
 
 
 def _the_man(camera: str, index: int) -> tuple[np.ndarray, np.ndarray]:
-    """His OpenPose keypoints (17, 2) px and confidences (17,) in that frame: the largest person who is not the
-    planted distractor (confidence exactly 1.0)."""
+    """His OpenPose keypoints (17, 2) px and confidences (17,) in that frame (support.pose2sim_main_person)."""
     ref = read_openpose_dir(REALDATA / "pose_openpose_body25" / f"{camera}_json", camera)
-    best, size = None, 0.0
-    for i in np.flatnonzero(ref.frame == index):
-        conf = ref.confidence[i] > 0.3
-        if conf.sum() < 4 or np.all(ref.confidence[i][conf] == 1.0):
-            continue
-        xy = ref.xy[i][conf]
-        if (d := float(np.hypot(*(xy.max(0) - xy.min(0))))) > size:
-            best, size = i, d
-    assert best is not None
-    return ref.xy[best], ref.confidence[best]
+    ref = ref.select(np.flatnonzero(ref.frame == index))
+    (row,) = pose2sim_main_person(ref)
+    return ref.xy[row], ref.confidence[row]
 
 
 @pytest.mark.realdata

@@ -36,27 +36,11 @@ from ringcap.settings import parse_settings  # noqa: E402
 from ringcap.track import TrackStageSettings, track_camera  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "tests"))  # support.pose2sim_main_person
+from support import pose2sim_main_person  # noqa: E402
 DATA = REPO.parent / "shared" / "realdata" / "pose2sim-demo-multiperson"
 CAMERAS = ("cam01", "cam02", "cam03", "cam04")
 N_IDS = 2  # the sheet's n_boxers for this bout (config/bouts-pose2sim-video.tsv)
-
-
-def the_man(reference: Keypoints2D) -> np.ndarray:
-    """Row indices of the reference's main person: per frame its largest person (keypoint extent) with at least 4
-    keypoints of confidence > 0.3 that is not the planted distractor (all of them exactly 1.0)."""
-    rows = []
-    for f in np.unique(reference.frame):
-        best, size = None, 0.0
-        for i in np.flatnonzero(reference.frame == f):
-            conf = reference.confidence[i] > 0.3
-            if conf.sum() < 4 or np.all(reference.confidence[i][conf] == 1.0):
-                continue
-            xy = reference.xy[i][conf]
-            if (d := float(np.hypot(*(xy.max(0) - xy.min(0))))) > size:
-                best, size = i, d
-        if best is not None:
-            rows.append(best)
-    return np.asarray(rows, dtype=np.int64)
 
 
 def model_sections(config: str) -> tuple[dict, dict]:
@@ -80,10 +64,10 @@ def measure(config: str, cameras: tuple[str, ...], n_frames: int | None) -> dict
         reference = read_openpose_dir(DATA / "pose_openpose_body25" / f"{cam}_json", cam)
         if n_frames is not None:
             reference = reference.select(np.flatnonzero(reference.frame < n_frames))
-        man = reference_metrics(kp, reference.select(the_man(reference)))
+        man = reference_metrics(kp, reference.select(pose2sim_main_person(reference)))
         everyone = reference_metrics(kp, reference)
         # the man's track ids: one id for him throughout means no switch
-        ids = _ids_on(kp, reference.select(the_man(reference)))
+        ids = _ids_on(kp, reference.select(pose2sim_main_person(reference)))
         out[cam] = {"man_recall50": man["reference_recall50"], "man_pck10": man["reference_pck10"],
                     "man_frames": man["reference_persons"], "man_track_ids": ids,
                     "all_recall50": everyone["reference_recall50"], "all_pck10": everyone["reference_pck10"],
