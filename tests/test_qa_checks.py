@@ -74,6 +74,10 @@ off_floor = np.full(T, 0.45)
 CRAFTED = {
     "keypoint_confidence": (with_camera("cam03", mean_confidence=0.16), DEMO_STAGES, "fail",
                             ["cam03", "0.16", "does not see people"]),
+    "reference_recall": (demo_evidence(), {**DEMO_STAGES, "pose2d": {"per_camera": {
+        "cam01": {"reference_persons": 200, "reference_recall50": 0.9},
+        "cam02": {"reference_persons": 299, "reference_recall50": 0.04}, "cam03": {"reference_persons": 0}}}},
+        "fail", ["cam02", "4% of the 299 persons", "misses people"]),
     "associated_share": (with_camera("cam02", associated_share=0.1), DEMO_STAGES, "fail", ["cam02", "10%"]),
     "track_segment_s": (with_camera("cam04", track_segment_s=0.2, n_track_segments=40), DEMO_STAGES, "warn",
                         ["cam04", "40 segments"]),

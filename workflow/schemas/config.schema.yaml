@@ -877,6 +877,18 @@ properties:
               is bad (detections that are not people, or a wrong calibration). Level at which it fails (null = never).'
             type: [number, 'null']
             default: 0.2
+          reference_recall_warn:
+            description: 'Per camera of a video bout that also brings imported keypoints: share of their persons (4
+              or more keypoints of confidence > 0.3) a tracked box meets at IoU >= 0.5, 0..1; lower is bad (the
+              detector misses people). Level at which it warns (null = never).'
+            type: [number, 'null']
+            default: 0.5
+          reference_recall_fail:
+            description: 'Per camera of a video bout that also brings imported keypoints: share of their persons (4
+              or more keypoints of confidence > 0.3) a tracked box meets at IoU >= 0.5, 0..1; lower is bad (the
+              detector misses people). Level at which it fails (null = never).'
+            type: [number, 'null']
+            default: 0.2
           track_segment_s_warn:
             description: 'Per camera (video 2D source): median length of its per-view track segments, s; lower is bad
               (fragmented tracks). Level at which it warns (null = never).'

@@ -23,13 +23,17 @@ class Levels:
 class CheckSettings:
     """Warn and fail levels of every QA check, flat so that the config reads ``keypoint_confidence_warn: 0.4``.
 
-    Below the level is bad: keypoint_confidence, associated_share, track_segment_s, views_per_joint, role_margin_m.
+    Below the level is bad: keypoint_confidence, reference_recall, associated_share, track_segment_s,
+    views_per_joint, role_margin_m.
     Above it is bad: every other check. The schema (``qa.checks``) gives each one's meaning and unit.
     """
 
     # mean over a camera's detections, 0..1
     keypoint_confidence_warn: float | None = 0.4
     keypoint_confidence_fail: float | None = 0.25
+    # per camera with imported keypoints beside the video: share of their persons a tracked box meets, 0..1
+    reference_recall_warn: float | None = 0.5
+    reference_recall_fail: float | None = 0.2
     # detections associated across views, 0..1
     associated_share_warn: float | None = 0.5
     associated_share_fail: float | None = 0.2
@@ -94,7 +98,7 @@ class CheckSettings:
 
 
 CHECKS: tuple[str, ...] = (
-    "keypoint_confidence", "associated_share", "track_segment_s", "extra_persons", "missing_persons", "role_margin_m",
+    "keypoint_confidence", "reference_recall", "associated_share", "track_segment_s", "extra_persons", "missing_persons", "role_margin_m",
     "reprojection_error_px", "views_per_joint", "filled_share", "bone_length_cv", "fit_residual_mm",
     "fit_residual_over_noise", "fit_reprojection_px", "reference_correction_mm", "lost_share", "falls",
     "residual_force_pct", "feet_height_m",

@@ -100,6 +100,13 @@ def _camera_checks(c: _Collector, evidence: BoutEvidence, stages: Mapping[str, A
         c.judge("keypoint_confidence", stage2d, cam, e.mean_confidence, True,
                 lambda v, lv: f"mean keypoint confidence {v:.2f} (< {lv:g}) over {e.n_detections} detections: "
                               f"the 2D model does not see people in this camera")
+        reference = stages.get("pose2d", {}).get("per_camera", {}).get(cam, {})
+        if reference.get("reference_persons"):  # the bout brings imported keypoints beside the video
+            n_ref = reference["reference_persons"]
+            c.judge("reference_recall", "pose2d", cam, reference.get("reference_recall50"), True,
+                    lambda v, lv: f"the tracked boxes meet {v:.0%} of the {n_ref} persons of the imported keypoints "
+                                  f"(IoU >= 0.5; < {lv:.0%}): the detector misses people the reference holds (or "
+                                  f"the reference holds people this video does not show)")
         c.judge("associated_share", "associate", cam, e.associated_share, True,
                 lambda v, lv: f"{v:.0%} of its {e.n_detections} detections associated with a person seen by "
                               f"another camera (< {lv:.0%}): the rest agree with no other view (not people, or a "
