@@ -98,7 +98,8 @@ class CheckSettings:
 
 
 CHECKS: tuple[str, ...] = (
-    "keypoint_confidence", "reference_recall", "associated_share", "track_segment_s", "extra_persons", "missing_persons", "role_margin_m",
+    "keypoint_confidence", "reference_recall", "associated_share", "track_segment_s", "extra_persons",
+    "missing_persons", "role_margin_m",
     "reprojection_error_px", "views_per_joint", "filled_share", "bone_length_cv", "fit_residual_mm",
     "fit_residual_over_noise", "fit_reprojection_px", "reference_correction_mm", "lost_share", "falls",
     "residual_force_pct", "feet_height_m",
