@@ -21,7 +21,7 @@ from ringcap.io.parquet import write_table
 from ringcap.io.video import iter_frames
 from ringcap.qa.data import QAInputs, read_joints3d
 from ringcap.qa.flags import FlaggedRange, flag_frames, runs
-from ringcap.qa.overlays import Skeleton2D, choose_frames, draw_overlay, read_camera_frames
+from ringcap.qa.overlays import Skeleton2D, choose_frames, draw_overlay, iter_camera_frames, read_camera_frames
 from ringcap.qa.pages import IndexRow, render_dataset_index
 from ringcap.qa.palette import hex_to_bgr, person_hex
 from ringcap.qa.plots import NAN_RGB, heatmap_svg, pool_columns
@@ -236,6 +236,12 @@ def test_camera_frames_follow_the_offset_and_blank_without_video(tmp_path: Path)
     np.testing.assert_array_equal(got[2], video[0])
     blank = read_camera_frames(None, 0, [0], (64, 48))
     assert blank[0].shape == (48, 64, 3)
+    # streamed (the scrubber's path): in frame order, one image at a time, past the video's end blank
+    streamed = list(iter_camera_frames(str(tmp_path / "v.mp4"), 2, [9, 5, 1, 2, 12], cam.image_size))
+    assert [f for f, _ in streamed] == [1, 2, 5, 9, 12]
+    np.testing.assert_array_equal(streamed[2][1], video[3])
+    np.testing.assert_array_equal(streamed[3][1], video[7])
+    assert (streamed[0][1] == 40).all() and (streamed[4][1] == 40).all()  # before the video, after its 8 frames
     assert list(choose_frames(np.arange(10, 20), 3)) == [10, 14, 19]
 
 

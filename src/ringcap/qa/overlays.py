@@ -6,7 +6,7 @@ from __future__ import annotations
 import base64
 import html
 from dataclasses import dataclass
-from typing import Callable, Iterable, Sequence
+from typing import Callable, Iterable, Iterator, Sequence
 
 import cv2
 import numpy as np
@@ -40,19 +40,28 @@ def choose_frames(frames: np.ndarray, n: int) -> np.ndarray:
 def read_camera_frames(video: str | None, offset_frames: int, bout_frames: Iterable[int],
                        image_size: tuple[int, int], camera: str | None = None) -> dict[int, np.ndarray]:
     """Bout frame -> BGR image (H, W, 3) uint8 of one camera: the video frame ``f - offset`` where the video has
-    it, else a blank image of the calibration's size (w, h) px."""
+    it, else a blank image of the calibration's size (w, h) px (:func:`iter_camera_frames`, all held at once)."""
+    return dict(iter_camera_frames(video, offset_frames, bout_frames, image_size, camera))
+
+
+def iter_camera_frames(video: str | None, offset_frames: int, bout_frames: Iterable[int],
+                       image_size: tuple[int, int], camera: str | None = None) -> Iterator[tuple[int, np.ndarray]]:
+    """Yield ``(bout frame, BGR image (H, W, 3) uint8)`` of one camera in increasing frame order, one image at a
+    time (a long bout's frames are never all in memory): the video frame ``f - offset`` where the video has it
+    (decodable, of the calibration's size (w, h) px), else a blank image."""
     w, h = image_size
-    wanted = {int(f): int(f) - offset_frames for f in bout_frames}
-    images: dict[int, np.ndarray] = {}
-    if video:
-        by_index = {v: f for f, v in wanted.items() if v >= 0}
-        if by_index:
-            for index, image in iter_frames(video, camera, set(by_index)):
-                images[by_index[index]] = image
-    for f in wanted:
-        if f not in images or images[f].shape[:2] != (h, w):
-            images[f] = np.full((h, w, 3), BLANK_GREY, np.uint8)
-    return images
+    order = sorted({int(f) for f in bout_frames})
+    wanted = {f - offset_frames for f in order if f - offset_frames >= 0}
+    decoded = iter_frames(video, camera, wanted) if video and wanted else iter(())
+    current = next(decoded, None)
+    for f in order:
+        v = f - offset_frames
+        while current is not None and current[0] < v:
+            current = next(decoded, None)
+        if current is not None and current[0] == v and current[1].shape[:2] == (h, w):
+            yield f, current[1]
+        else:
+            yield f, np.full((h, w, 3), BLANK_GREY, np.uint8)
 
 
 def _draw_bones(image: np.ndarray, xy: np.ndarray, colour: tuple[int, int, int], thickness: int,

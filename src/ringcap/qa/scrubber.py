@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from ringcap.qa.data import BoutData
-from ringcap.qa.overlays import jpeg_data_uri, read_camera_frames
+from ringcap.qa.overlays import iter_camera_frames, jpeg_data_uri
 from ringcap.qa.pages import Section, _esc, json_for_script
 from ringcap.qa.sections import detections_and_reprojections
 from ringcap.qa.settings import QASettings
@@ -72,12 +72,10 @@ def scrubber_section(data: BoutData, settings: QASettings) -> Section | None:
     figures = []
     for cam in data.rig:
         video, offset = data.video(cam.name)
-        raw = read_camera_frames(video, offset, frames.tolist(), cam.image_size, cam.name)
         w, h = cam.image_size
         width_px = max(16, int(round(settings.scrubber_size_px * w / max(w, h))))  # the longer side capped
-        uris = []
-        for f in frames.tolist():
-            uris.append(jpeg_data_uri(draw(cam, f, raw[f], width_px), settings.scrubber_jpeg_quality))
+        uris = [jpeg_data_uri(draw(cam, f, image, width_px), settings.scrubber_jpeg_quality)  # one frame at a time
+                for f, image in iter_camera_frames(video, offset, frames.tolist(), cam.image_size, cam.name)]
         images[cam.name] = uris
         name = _esc(cam.name)
         figures.append(f"<figure><img data-camera='{name}' alt='{name} scrubber frame'>"  # src set by the script

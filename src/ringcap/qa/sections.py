@@ -65,14 +65,15 @@ def detections_and_reprojections(data: BoutData) -> FrameDrawer:
     joints = data.joints
     joint_index = {int(f): i for i, f in enumerate(joints.frame)} if joints is not None else {}
     kp = data.keypoints
+    predicted = kp.predicted_xy if kp is not None else None  # (N, 17, 2), once: per row it cost O(N) each time
     rows_of: dict[tuple[str, int], list[int]] = {}  # (camera, frame) -> keypoint rows, grouped once
     if kp is not None:
         for r, (c, f) in enumerate(zip(kp.camera.tolist(), kp.frame.tolist())):
             rows_of.setdefault((c, int(f)), []).append(r)
 
     def draw(cam: Any, f: int, image: np.ndarray, width_px: int) -> np.ndarray:
-        detections = ([Skeleton2D(person_of_row.get(r, -1), kp.predicted_xy[r]) for r in rows_of.get((cam.name, f), ())]
-                      if kp is not None else [])
+        detections = ([Skeleton2D(person_of_row.get(r, -1), predicted[r]) for r in rows_of.get((cam.name, f), ())]
+                      if predicted is not None else [])
         reprojections = (reproject(cam, joints.person_id, joints.points[joint_index[f]])
                          if joints is not None and f in joint_index else [])
         return draw_overlay(image, detections, reprojections, width_px)
