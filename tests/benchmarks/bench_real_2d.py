@@ -101,8 +101,9 @@ def main() -> None:
     ap.add_argument("--cameras", default=",".join(CAMERAS))
     ap.add_argument("--frames", type=int, default=None, help="only the first N frames of each video")
     args = ap.parse_args()
-    if not DATA.is_dir():
-        sys.exit(f"real data absent: {DATA}")
+    if not DATA.is_dir():  # a clone without ../shared/realdata: nothing to measure (make bench goes on)
+        print(f"bench_real_2d: skipped, the real data is absent: {DATA}")
+        return
     cameras = tuple(args.cameras.split(","))
     results = {config: measure(config, cameras, args.frames) for config in args.configs}
     print(f"{'models':<22}{'camera':<8}{'man recall50':>14}{'man PCK@0.1':>13}{'all recall50':>14}"
