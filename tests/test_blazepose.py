@@ -12,6 +12,7 @@ import pytest
 
 from ringcap.detect import DetectorSettings, make_detector
 from ringcap.errors import ConfigError, StageError
+from ringcap.eval.tracking import box_iou
 from ringcap.io.keypoint_json import read_openpose_dir
 from ringcap.models import resolve_model_path
 from ringcap.models.blazepose import (ANCHORS, DETECTOR_INPUT, BlazePoseDetector, BlazePoseLandmarks,
@@ -121,10 +122,7 @@ def test_shipped_blazepose_finds_the_real_man_and_places_his_joints(camera):
         seen = conf > 0.3
         ref_box = np.concatenate([xy[seen].min(0), xy[seen].max(0)])
         boxes, _ = detector.detect(frame)
-        lo, hi = np.maximum(boxes[:, :2], ref_box[:2]), np.minimum(boxes[:, 2:], ref_box[2:])
-        inter = np.prod(np.clip(hi - lo, 0, None), axis=1)
-        area = lambda b: np.prod(b[..., 2:] - b[..., :2], axis=-1)  # noqa: E731
-        iou = inter / (area(boxes) + area(ref_box) - inter)
+        iou = box_iou(boxes, ref_box)[:, 0]
         found.append(iou.size > 0 and iou.max() >= 0.5)
         if not found[-1]:
             continue

@@ -27,6 +27,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
+from ringcap.eval.tracking import box_iou  # noqa: E402
 from ringcap.io.keypoint_json import read_openpose_dir  # noqa: E402
 from ringcap.io.keypoints2d import Keypoints2D  # noqa: E402
 from ringcap.pose2d import reference_metrics  # noqa: E402
@@ -85,10 +86,7 @@ def _ids_on(kp: Keypoints2D, man: Keypoints2D) -> dict[str, int]:
         rows = np.flatnonzero(kp.frame == man.frame[i])
         if not len(rows):
             continue
-        b = kp.box[rows].astype(np.float64)
-        lo, hi = np.maximum(b[:, :2], ref[:2]), np.minimum(b[:, 2:], ref[2:])
-        inter = np.prod(np.clip(hi - lo, 0, None), axis=1)
-        iou = inter / (np.prod(b[:, 2:] - b[:, :2], axis=1) + np.prod(ref[2:] - ref[:2]) - inter)
+        iou = box_iou(kp.box[rows], ref)[:, 0]
         if iou.max() >= 0.5:
             tid = str(int(kp.track_id[rows[int(np.argmax(iou))]]))
             counts[tid] = counts.get(tid, 0) + 1

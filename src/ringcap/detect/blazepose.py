@@ -4,16 +4,11 @@ is the face's). The landmark model runs again on the tracked boxes in the pose s
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-import cv2
 import numpy as np
 
+from ringcap.detect.detector import DetectorSettings, finish_boxes
 from ringcap.models import resolve_model_path
 from ringcap.models.blazepose import N_BODY_LANDMARKS, BlazePoseDetector, BlazePoseLandmarks
-
-if TYPE_CHECKING:  # detector.py builds this class, so it cannot be imported from here at run time
-    from ringcap.detect.detector import DetectorSettings
 
 
 class BlazePoseBoxes:
@@ -26,26 +21,18 @@ class BlazePoseBoxes:
 
     def __init__(self, settings: DetectorSettings) -> None:
         self.settings = settings
-        self.detector = BlazePoseDetector(resolve_model_path(settings.model), threads=settings.threads)
+        self.detector = BlazePoseDetector(resolve_model_path(settings.model), settings.score_threshold,
+                                          threads=settings.threads)
         self.landmarks = BlazePoseLandmarks(resolve_model_path(settings.landmark_model), threads=settings.threads)
 
     def detect(self, frame_bgr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         rgb = np.ascontiguousarray(frame_bgr[..., ::-1])
-        h, w = rgb.shape[:2]
         boxes, scores = [], []
         for region in self.detector.regions(rgb):
             marks, _, presence = self.landmarks.in_region(rgb, region)
             xy = marks[:N_BODY_LANDMARKS]
-            box = np.clip(np.concatenate([xy.min(axis=0), xy.max(axis=0)]), 0, [w, h, w, h])
-            score = region.score * presence
-            small = min(box[2] - box[0], box[3] - box[1]) < self.settings.min_box_px
-            if score >= self.settings.score_threshold and not small:
-                boxes.append(box)
-                scores.append(score)
-        if not boxes:
-            return np.zeros((0, 4), np.float32), np.zeros(0, np.float32)
-        b, s = np.asarray(boxes), np.asarray(scores)
-        xywh = np.concatenate([b[:, :2], b[:, 2:] - b[:, :2]], axis=1)
-        kept = np.asarray(cv2.dnn.NMSBoxes(xywh.tolist(), s.tolist(), self.settings.score_threshold,
-                                           self.settings.nms_iou), dtype=np.int64).reshape(-1)
-        return b[kept].astype(np.float32), s[kept].astype(np.float32)
+            boxes.append(np.concatenate([xy.min(axis=0), xy.max(axis=0)]))
+            scores.append(region.score * presence)
+        # the ONNX families' last step: threshold, clipped to the frame, small boxes dropped, NMS (frame px already)
+        return finish_boxes(np.asarray(boxes).reshape(-1, 4), np.asarray(scores), 1.0, (0.0, 0.0),
+                            (rgb.shape[1], rgb.shape[0]), self.settings)

@@ -12,7 +12,7 @@ settings; the input size and layout (NCHW or NHWC) from its image input. Every f
 
 The shipped demo detector ``models/assets/ringcap_detector.onnx`` is a raw YOLOX export with one stride (8). A
 ``.tflite`` model (family ``blazepose``, chosen by ``auto`` from the suffix) is MediaPipe BlazePose's detector, run
-with LiteRT (:mod:`ringcap.detect.blazepose`); :func:`make_detector` builds either.
+with LiteRT (:mod:`ringcap.detect.blazepose`); :func:`ringcap.detect.make_detector` builds either.
 """
 
 from __future__ import annotations
@@ -22,7 +22,6 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ringcap.detect.blazepose import BlazePoseBoxes
 from ringcap.detect.families import (FAMILIES, FAMILY_PREPROCESSING, Preprocessing, dets_candidates, detect_family,
                                      yolov8_candidates, yolox_candidates)
 from ringcap.detect.runtime import model_io, open_session
@@ -216,7 +215,3 @@ class Detector:
         boxes, scores = self.candidates(outputs)
         return finish_boxes(boxes, scores, r, pad, (frame_bgr.shape[1], frame_bgr.shape[0]), self.settings)
 
-
-def make_detector(settings: DetectorSettings) -> Detector | BlazePoseBoxes:
-    """The detector ``settings`` name: BlazePose's (LiteRT) for ``blazepose``, else an ONNX export's."""
-    return BlazePoseBoxes(settings) if settings.is_blazepose else Detector(settings)
