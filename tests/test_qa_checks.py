@@ -104,6 +104,9 @@ CRAFTED = {
                             ["person #0", "50.0 px"]),
     "reference_correction_mm": (demo_evidence(), {**DEMO_STAGES, "physics": {"reference_correction_mm": 130.0}},
                                 "fail", ["130 mm", "floor-consistent"]),
+    "physics_departure_mm": (demo_evidence(), {**DEMO_STAGES, "physics": {"per_person": {
+        "0": {"mpjpe_tracked_reference_mm": 14.0}, "1": {"mpjpe_tracked_reference_mm": 97.0}}}}, "warn",
+        ["person #1", "97 mm", "not this fit's"]),
     "lost_share": (with_person(1, lost=np.r_[np.zeros(3), np.ones(T - 3)]), DEMO_STAGES, "fail",
                    ["person #1", "87 of 90 frames"]),
     "falls": (with_person(0, lost=lost_run), DEMO_STAGES, "warn", ["person #0", "1 time"]),

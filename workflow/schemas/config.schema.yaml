@@ -1011,6 +1011,18 @@ properties:
               (stages.physics.reference_correction_mm), mm; higher is bad. Level at which it fails (null = never).'
             type: [number, 'null']
             default: 80.0
+          physics_departure_mm_warn:
+            description: 'Per person: mean distance of the simulated joints from the floor-consistent reference the
+              tracker followed, mm; higher is bad (the physics motion is not the fit''s). Level at which it warns
+              (null = never).'
+            type: [number, 'null']
+            default: 50.0
+          physics_departure_mm_fail:
+            description: 'Per person: mean distance of the simulated joints from the floor-consistent reference the
+              tracker followed, mm; higher is bad (the physics motion is not the fit''s). Level at which it fails
+              (null = never).'
+            type: [number, 'null']
+            default: 150.0
           lost_share_warn:
             description: 'Per person: share of frames where the physics lost tracking, 0..1; higher is bad. Level at
               which it warns (null = never).'

@@ -73,6 +73,9 @@ class CheckSettings:
     # physics' floor-consistent reference vs fit
     reference_correction_mm_warn: float | None = 30.0
     reference_correction_mm_fail: float | None = 80.0
+    # per person, simulated joints vs the floor-consistent reference the tracker followed, mean mm
+    physics_departure_mm_warn: float | None = 50.0
+    physics_departure_mm_fail: float | None = 150.0
     # per person, share of frames physics lost tracking
     lost_share_warn: float | None = 0.05
     lost_share_fail: float | None = 0.25
@@ -101,6 +104,6 @@ CHECKS: tuple[str, ...] = (
     "keypoint_confidence", "reference_recall", "associated_share", "track_segment_s", "extra_persons",
     "missing_persons", "role_margin_m",
     "reprojection_error_px", "views_per_joint", "filled_share", "bone_length_cv", "fit_residual_mm",
-    "fit_residual_over_noise", "fit_reprojection_px", "reference_correction_mm", "lost_share", "falls",
-    "residual_force_pct", "feet_height_m",
+    "fit_residual_over_noise", "fit_reprojection_px", "reference_correction_mm", "physics_departure_mm",
+    "lost_share", "falls", "residual_force_pct", "feet_height_m",
 )

@@ -200,9 +200,9 @@ def _median_share(values: np.ndarray) -> float | None:
 
 
 def _stage_metric_checks(c: _Collector, stages: Mapping[str, Any]) -> None:
-    """The fit's residual against the triangulation's noise, per person; physics' floor correction and residual
-    force, judged per person where the stage reports persons (the bout's figure would hide which boxer is off the
-    floor), else on the bout's figure."""
+    """The fit's residual against the triangulation's noise, per person; physics' floor correction, its departure
+    from what it tracked and its residual force, judged per person where the stage reports persons (the bout's
+    figure would hide which boxer is off the floor), else on the bout's figure."""
     fit_persons = stages.get("fit", {}).get("per_person") or {}
     for pid, figures in sorted(fit_persons.items(), key=lambda kv: int(kv[0])):
         noise = figures.get("triangulation_noise_mm")
@@ -219,6 +219,9 @@ def _stage_metric_checks(c: _Collector, stages: Mapping[str, Any]) -> None:
         c.judge("reference_correction_mm", "physics", who, figures.get("reference_correction_mm"), False,
                 lambda v, lv: f"physics had to move the fit's joints by {v:.0f} mm on average to make it "
                               f"floor-consistent (> {lv:g} mm): the fit is off the floor or through it")
+        c.judge("physics_departure_mm", "physics", who, figures.get("mpjpe_tracked_reference_mm"), False,
+                lambda v, lv: f"the simulated body ends {v:.0f} mm on average from the floor-consistent fit it "
+                              f"tracked (> {lv:g} mm): the physics motion is not this fit's")
         c.judge("residual_force_pct", "physics", who, figures.get("residual_force_pct_median"), False,
                 lambda v, lv: f"median root residual force {v:.0f} % of body weight (> {lv:g} %): the motion is "
                               f"held up by a force no boxer has")
