@@ -32,6 +32,6 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$want" ]; then
   echo "$want" > "$STAMP"
 fi
 
-# 3. The third-party models for real footage (MediaPipe BlazePose, Apache-2.0) out of PyPI's mediapipe wheel; a
-#    no-op once their hashes match (envs/install_models.py).
+# 3. The third-party models for real footage (MediaPipe BlazePose, Apache-2.0) out of PyPI's mediapipe wheel and npm's
+#    @mediapipe/pose package; a no-op once their hashes match (envs/install_models.py).
 "$VENV/bin/python" envs/install_models.py

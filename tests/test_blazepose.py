@@ -170,3 +170,39 @@ def test_blazepose_through_the_track_and_pose_stages():
             smallest = min(inside, key=lambda r: float(np.prod(kp.box[r, 2:] - kp.box[r, :2])))
             his_ids.add(int(kp.track_id[smallest]))
     assert len(his_ids) == 1, his_ids
+
+
+def test_landmark_passes_are_validated():
+    with pytest.raises(ConfigError, match="landmark_passes must be 1..4, got 0"):
+        PoseSettings(**BLAZEPOSE_POSE, landmark_passes=0)
+
+
+@pytest.mark.realdata
+def test_each_further_pass_crops_the_landmarks_own_region():
+    """Pass 2 crops the region of pass 1's alignment points (hip centre, full-body point), as MediaPipe's video mode
+    does: the estimator's output equals that chain run by hand, and differs from the single pass."""
+    if not (REALDATA / "videos" / "cam03.mp4").is_file():
+        pytest.skip(f"real data absent: {REALDATA}")
+    frame = _frame("cam03", 50)
+    xy, conf = _the_man("cam03", 50)
+    seen = conf > 0.3
+    box = np.concatenate([xy[seen].min(0), xy[seen].max(0)])[None]
+    one = PoseEstimator(PoseSettings(**BLAZEPOSE_POSE, landmark_passes=1))
+    two = PoseEstimator(PoseSettings(**BLAZEPOSE_POSE, landmark_passes=2))
+    first, _ = one.estimate_boxes(frame, box)
+    refined, score = two.estimate_boxes(frame, box)
+    assert not np.allclose(first, refined, atol=0.5)
+    # by hand: pass 1's landmarks (all 39, frame px) from the same region, then their own region
+    rgb = np.ascontiguousarray(frame[..., ::-1])
+    centre = (box[0, :2] + box[0, 2:]) / 2
+    side = float((box[0, 2:] - box[0, :2]).max() * one.settings.padding)
+    x0, y0 = (int(max(v, 0)) for v in centre - side / 2)
+    x1, y1 = int(min(centre[0] + side / 2, rgb.shape[1])), int(min(centre[1] + side / 2, rgb.shape[0]))
+    found = [r for r in one.region_detector.regions(rgb[y0:y1, x0:x1])
+             if np.all((r.centre + (x0, y0) >= box[0, :2]) & (r.centre + (x0, y0) <= box[0, 2:]))]
+    best = min(found, key=lambda r: float(np.linalg.norm(r.centre + (x0, y0) - centre)))
+    marks, _, presence = one.blazepose.in_region(rgb, region_of(best.score, best.keypoints + (x0, y0)))
+    again, visibility, presence = one.blazepose.in_region(rgb, region_of(presence, marks[33:37]))
+    from ringcap.models.blazepose import BLAZEPOSE_TO_COCO17
+    np.testing.assert_allclose(refined[0], again[list(BLAZEPOSE_TO_COCO17)], atol=1e-3)
+    np.testing.assert_allclose(score[0], visibility[list(BLAZEPOSE_TO_COCO17)] * presence, atol=1e-5)

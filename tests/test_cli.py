@@ -45,3 +45,16 @@ def test_synth_command_writes_a_bout(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in (tmp_path / "b" / "videos").iterdir()) == ["cam01.mp4", "cam02.mp4"]
     assert (tmp_path / "b" / "ground_truth" / "keypoints2d.parquet").is_file()
+
+
+@pytest.mark.slow
+def test_synth_command_adds_a_referee_and_people_outside(tmp_path):
+    import pyarrow.parquet as pq
+
+    exe = Path(sys.executable).with_name("ringcap")
+    proc = subprocess.run([str(exe), "synth", "--out", str(tmp_path / "b"), "--seconds", "0.5", "--cameras", "2",
+                           "--width", "96", "--height", "72", "--seed", "3", "--referee", "--n-outside", "2"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    roles = pq.read_table(tmp_path / "b" / "ground_truth" / "joints3d.parquet").column("role").to_pylist()
+    assert sorted(set(roles)) == ["boxer", "other", "referee"]

@@ -21,7 +21,8 @@ def _synth(args: argparse.Namespace) -> int:
     from ringcap.synth import SynthSettings, synthesize_bout
 
     settings = SynthSettings(bout_id=args.bout_id, seed=args.seed, seconds=args.seconds, fps=args.fps,
-                             n_cameras=args.cameras, width=args.width, height=args.height)
+                             n_cameras=args.cameras, width=args.width, height=args.height,
+                             referee=args.referee, n_outside=args.n_outside)
     files = synthesize_bout(settings, Path(args.out))
     sys.stdout.write(f"wrote {files}\n")
     return 0
@@ -84,6 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cameras", type=int, default=4, help="number of cameras (2-8)")
     p.add_argument("--width", type=int, default=640, help="image width, px")
     p.add_argument("--height", type=int, default=480, help="image height, px")
+    p.add_argument("--referee", action="store_true", help="a referee in the ring (role 'referee' in the truth)")
+    p.add_argument("--n-outside", type=int, default=0, help="people standing or walking outside the ropes")
     p.set_defaults(func=_synth)
 
     p = sub.add_parser("inspect", help="describe a calibration file or a ringcap Parquet table")

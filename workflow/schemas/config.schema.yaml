@@ -693,6 +693,14 @@ properties:
           installed it under.
         type: string
         default: mediapipe/pose_detection.tflite
+      landmark_passes:
+        description: "blazepose family only - landmark passes per box. Pass 1 crops the detector's region; each
+          further pass crops the region of the previous landmarks' alignment points (MediaPipe's video mode crops
+          each frame from the last frame's landmarks)."
+        type: integer
+        minimum: 1
+        maximum: 4
+        default: 3
       input_hw:
         description: Input height and width used when the model's input shape is dynamic, px.
         type: array

@@ -1,7 +1,8 @@
-"""MediaPipe BlazePose (Apache-2.0, Google) run with LiteRT: the person detector and the full-body landmark model
+"""MediaPipe BlazePose (Apache-2.0, Google) run with LiteRT: the person detector and the full-body landmark models
 that ship inside PyPI's ``mediapipe==0.10.14`` wheel (``mediapipe/modules/pose_detection/pose_detection.tflite``,
-``mediapipe/modules/pose_landmark/pose_landmark_full.tflite``; ``envs/setup.sh`` extracts them into
-``.venv/share/ringcap/models/mediapipe/``). Trained by Google on real people: the models ringcap ships for real
+``mediapipe/modules/pose_landmark/pose_landmark_full.tflite``) and npm's ``@mediapipe/pose``
+(``pose_landmark_heavy.tflite``, the same contract as ``full``); ``envs/install_models.py`` extracts them into
+``.venv/share/ringcap/models/mediapipe/``. Trained by Google on real people: the models ringcap ships for real
 footage (the ONNX demo models see only the synthetic ring).
 
 The conventions are MediaPipe's pose graphs' (``pose_detection_cpu.pbtxt``, ``pose_landmark_by_roi_cpu.pbtxt``):

@@ -24,8 +24,8 @@ from ringcap.detect.runtime import model_io, open_session
 from ringcap.errors import ConfigError, StageError
 from ringcap.joints import COCO17_FLIP
 from ringcap.models import resolve_model_path
-from ringcap.models.blazepose import (BLAZEPOSE_TO_COCO17, LANDMARK_INPUT, BlazePoseDetector, BlazePoseLandmarks,
-                                      PersonRegion, region_of)
+from ringcap.models.blazepose import (BLAZEPOSE_TO_COCO17, LANDMARK_INPUT, N_BODY_LANDMARKS, BlazePoseDetector,
+                                      BlazePoseLandmarks, PersonRegion, region_of)
 from ringcap.pose2d.crop import (box_center_scale, crop_affines, heatmap_to_frame, normalization_tables,
                                  normalize_crops, normalized_crops, warp_crops)
 from ringcap.pose2d.decode import decode_heatmaps, flip_back
@@ -46,6 +46,10 @@ class PoseSettings:
     family: str = "auto"
     # blazepose: BlazePose's detector, which turns each box's neighbourhood into the landmark model's upright region
     region_model: str = "mediapipe/pose_detection.tflite"
+    # blazepose: landmark passes per box. Pass 1 crops the detector's region; each further pass crops the region of
+    # the previous landmarks' own alignment points (hip centre, full-body point), as MediaPipe's video mode crops
+    # each frame from the last frame's landmarks (pose_landmarks_to_roi).
+    landmark_passes: int = 3
     input_hw: tuple[int, int] = (256, 192)  # px, used when the model's input shape is dynamic
     padding: float = 1.25  # box enlargement before the crop
     channel_order: str = "rgb"  # channel order the model reads ("rgb": mmpose, RTMPose; "bgr")
@@ -76,6 +80,8 @@ class PoseSettings:
             raise ConfigError(f"pose2d.blur_kernel must be an odd positive number, got {self.blur_kernel}")
         if self.batch_size < 1 or self.padding <= 0:
             raise ConfigError("pose2d.batch_size must be >= 1 and padding > 0")
+        if not 1 <= self.landmark_passes <= 4:
+            raise ConfigError(f"pose2d.landmark_passes must be 1..4, got {self.landmark_passes}")
         if not 0 <= self.hidden_confidence <= 1:
             raise ConfigError(f"pose2d.hidden_confidence must lie in [0, 1], got {self.hidden_confidence}")
         if self.channel_order not in ("rgb", "bgr"):
@@ -247,6 +253,9 @@ class PoseEstimator:
                     best = min(inside, key=lambda r: float(np.linalg.norm(r.centre + (x0, y0) - centre)))
                     region = region_of(best.score, best.keypoints + np.array([x0, y0], np.float64))
             marks, visibility, presence = self.blazepose.in_region(rgb, region)
+            for _ in range(self.settings.landmark_passes - 1):
+                region = region_of(presence, marks[N_BODY_LANDMARKS:N_BODY_LANDMARKS + 4])
+                marks, visibility, presence = self.blazepose.in_region(rgb, region)
             xy[i] = marks[list(BLAZEPOSE_TO_COCO17)]
             scores[i] = visibility[list(BLAZEPOSE_TO_COCO17)] * presence
         return xy, scores

@@ -77,8 +77,10 @@ def _bout_rows(bout_dir: Path) -> dict[str, np.ndarray]:
     }
 
 
-def _frames(bout_dir: Path) -> Iterable[tuple[str, int, np.ndarray, dict[str, np.ndarray], np.ndarray]]:
-    """(camera, frame, image, rows, row indices of that frame) over every camera video of a bout."""
+def bout_frames(bout_dir: Path) -> Iterable[tuple[str, int, np.ndarray, dict[str, np.ndarray], np.ndarray]]:
+    """(camera, frame, image BGR, rows, row indices of that frame) over every camera video of a bout. ``rows``: the
+    ground truth's 2D table as arrays (``frame``, ``camera``, ``xy`` (R, 17, 2) px, ``visible`` (R, 17), ``box``
+    (R, 4) px, ``area`` mask px, ``rle``)."""
     rows = _bout_rows(bout_dir)
     for video in sorted((bout_dir / "videos").glob("*.mp4")):
         cam = video.stem
@@ -95,7 +97,7 @@ def detector_samples(bout_dirs: Iterable[Path], input_hw: tuple[int, int], every
     images, boxes = [], []
     masks: list[tuple[list[str], tuple[int, int], float]] = []
     for bout_dir in bout_dirs:
-        for _, frame, image, rows, idx in _frames(Path(bout_dir)):
+        for _, frame, image, rows, idx in bout_frames(Path(bout_dir)):
             if frame % every:
                 continue
             boxed, r, _ = letterbox(image, input_hw)
@@ -112,7 +114,7 @@ def pose_samples(bout_dirs: Iterable[Path], input_hw: tuple[int, int] = (256, 19
     """One crop per person and frame (mask >= MIN_MASK_PX), around its mask box at ``STORE_PADDING``."""
     crops, xys, vis, inside = [], [], [], []
     for bout_dir in bout_dirs:
-        for _, _, image, rows, idx in _frames(Path(bout_dir)):
+        for _, _, image, rows, idx in bout_frames(Path(bout_dir)):
             keep = idx[(rows["area"][idx] >= MIN_MASK_PX) & np.isfinite(rows["box"][idx]).all(axis=1)]
             if len(keep) == 0:
                 continue
