@@ -327,6 +327,20 @@ def test_interpenetration_of_parallel_capsules() -> None:
     assert np.isnan(depth[2])
 
 
+def test_interpenetration_chunks_frames_without_changing_depths(monkeypatch) -> None:
+    """Long bouts go through in chunks of frames (bounded temporaries): the same depths as one pass over all."""
+    import ringcap.eval.physics as plaus
+
+    rng = np.random.default_rng(0)
+    caps_a, caps_b = rng.normal(0.0, 0.3, (50, 24, 2, 3)), rng.normal(0.0, 0.3, (50, 24, 2, 3))
+    caps_b[7] = np.nan  # a frame without person B
+    radii = np.full(24, 0.05)
+    whole = interpenetration_depth_mm(caps_a, radii, caps_b, radii)
+    monkeypatch.setattr(plaus, "_PAIRS_PER_CHUNK", 24 * 24 * 3)  # 3 frames per chunk, the last one short
+    np.testing.assert_array_equal(interpenetration_depth_mm(caps_a, radii, caps_b, radii), whole)
+    assert np.isnan(whole[7]) and np.nanmin(whole) > 0.0
+
+
 def test_floor_penetration() -> None:
     z = np.array([[-0.02, 0.10], [0.10, 0.30], [np.nan, -0.005], [np.nan, np.nan]])
     np.testing.assert_allclose(floor_penetration_mm(z), [20.0, 0.0, 5.0, np.nan], atol=1e-12)

@@ -10,7 +10,7 @@ import numpy as np
 
 M_TO_MM = 1000.0
 _EPS = 1e-12
-_PAIRS_PER_CHUNK = 1 << 20  # bounds the (T, Ga, Gb, 3) temporaries to a few tens of MB
+_PAIRS_PER_CHUNK = 1 << 16  # bounds the (t, Ga, Gb, 3) temporaries (about 20 temporaries of 1.5 MB) on any bout
 
 
 def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
