@@ -70,7 +70,11 @@ def _place(name: str, data: bytes, member: str, digest: str | None, package: str
 def install_from_wheel() -> None:
     print(f"setup: installing the BlazePose models from PyPI's {WHEEL} into {TARGET}", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
-        subprocess.run([sys.executable, "-m", "pip", "download", "-q", "--no-deps", WHEEL, "-d", tmp], check=True)
+        try:
+            subprocess.run([sys.executable, "-m", "pip", "download", "-q", "--no-deps", WHEEL, "-d", tmp], check=True)
+        except subprocess.CalledProcessError as exc:
+            sys.exit(f"setup: pip download {WHEEL} failed (exit {exc.returncode}; pip's message is above); setup "
+                     f"needs PyPI once")
         wheels = sorted(Path(tmp).glob("mediapipe-*.whl"))
         if not wheels:
             sys.exit(f"setup: pip download {WHEEL} gave no wheel for this platform")
@@ -81,8 +85,11 @@ def install_from_wheel() -> None:
 
 def install_from_npm() -> None:
     print(f"setup: installing BlazePose's heavy landmark model from npm ({NPM_TARBALL}) into {TARGET}", flush=True)
-    with urllib.request.urlopen(NPM_TARBALL, timeout=120) as response:
-        data = response.read()
+    try:
+        with urllib.request.urlopen(NPM_TARBALL, timeout=120) as response:
+            data = response.read()
+    except OSError as exc:  # URLError, timeouts, resets
+        sys.exit(f"setup: could not fetch {NPM_TARBALL} from the npm registry ({exc}); setup needs it once")
     if _sha256(data) != NPM_TARBALL_SHA256:
         sys.exit(f"setup: {NPM_TARBALL} has SHA-256 {_sha256(data)}, expected {NPM_TARBALL_SHA256}")
     with tarfile.open(fileobj=io.BytesIO(data), mode="r:gz") as tar:

@@ -235,7 +235,8 @@ class PoseEstimator:
         The landmark model needs the person turned upright (a lunging or falling person's unrotated crop is
         misread), so each box's square neighbourhood (long side x ``padding``) goes through BlazePose's detector
         first: its region whose hip centre lies in the box, nearest the box's centre, sets the crop's centre, size
-        and rotation; without one, the unrotated square around the box."""
+        and rotation; without one, the unrotated square around the box. Each of the ``landmark_passes`` after the
+        first crops again around the last pass's alignment points (landmarks 33, 34)."""
         rgb = np.ascontiguousarray(frame_bgr[..., ::-1])
         h, w = rgb.shape[:2]
         xy = np.full((len(boxes), N_KEYPOINTS, 2), np.nan, np.float32)
