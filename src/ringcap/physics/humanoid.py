@@ -121,8 +121,9 @@ def person_body(data: BodyModelData, betas: np.ndarray, settings: HumanoidSettin
     """Fit a capsule per SMPL joint to the rest mesh of shape ``betas`` (S,) -> :class:`PersonBody`.
 
     Each vertex belongs to the joint with its largest skinning weight; the capsule axis is the principal axis of
-    that vertex set, its radius the ``radius_percentile`` of the vertices' distances from the axis, its ends the
-    2nd/98th percentiles of their projections inset by the radius.
+    that vertex set, through the middle of its 2nd-98th percentile extent across the axis, its radius the
+    ``radius_percentile`` of the vertices' distances from the axis, its ends the 2nd/98th percentiles of their
+    projections inset by the radius.
     """
     betas = np.asarray(betas, dtype=np.float64).reshape(-1)
     verts = data.v_template + data.shapedirs[..., : betas.shape[0]] @ betas
@@ -144,6 +145,11 @@ def person_body(data: BodyModelData, betas: np.ndarray, settings: HumanoidSettin
         centre = pts.mean(axis=0)
         _, _, vt = np.linalg.svd(pts - centre, full_matrices=False)
         axis = vt[0]
+        # the axis through the middle of the vertices' extent across it, not their centroid: a joint's vertices are
+        # surface points and cover one side more densely (spine2 owns most of the chest's front), which moved its
+        # capsule 4 cm out of the chest and had two boxers' chests overlap in every clinch
+        across = (pts - centre) @ vt[1:].T  # (n, 2)
+        centre = centre + (0.5 * (np.percentile(across, 2.0, axis=0) + np.percentile(across, 98.0, axis=0))) @ vt[1:]
         along = (pts - centre) @ axis
         radial = np.linalg.norm(pts - centre - along[:, None] * axis, axis=1)
         r = float(np.percentile(radial, settings.radius_percentile))
