@@ -189,6 +189,22 @@ def test_generated_joints_match_the_body_model(body, bout):
         assert np.abs(d.site_xpos[ix.site] - joints[0]).max() < 0.01
 
 
+def test_torso_capsules_sit_on_the_torso_not_out_of_it(body):
+    """The chest and back capsules end within 4 cm of their vertices' front and back (rest pose, facing +Z): a
+    capsule around the surface vertices' centroid stood 4.6 cm out of the chest and 6.1 cm out of the upper back,
+    so two boxers' capsules overlapped deeply in every clinch."""
+    rng = np.random.default_rng(2)
+    owner = np.asarray(body.weights).argmax(axis=1)
+    for betas in (np.zeros(10), np.clip(rng.normal(0, 0.8, 10), -2, 2)):
+        person = person_body(body, betas)
+        verts = body.v_template + body.shapedirs[..., :10] @ betas
+        for j in (0, 3, 6, 9):  # pelvis, spine1, spine2, spine3
+            ends = person.capsules[j] + person.rest_joints[j]
+            z = verts[owner == j, 2]
+            front, back = ends[:, 2].max() + person.radii[j], ends[:, 2].min() - person.radii[j]
+            assert abs(front - z.max()) < 0.04 and abs(back - z.min()) < 0.04, (j, front - z.max(), back - z.min())
+
+
 def test_masses_are_human_and_contacts_skip_self(body):
     rng = np.random.default_rng(1)
     persons = [person_body(body, np.clip(rng.normal(0, 0.8, 10), -2, 2)) for _ in range(4)]
