@@ -15,8 +15,9 @@ from ringcap.errors import ConfigError, StageError
 from ringcap.eval.tracking import box_iou
 from ringcap.io.keypoint_json import read_openpose_dir
 from ringcap.models import resolve_model_path
-from ringcap.models.blazepose import (ANCHORS, DETECTOR_INPUT, BlazePoseDetector, BlazePoseLandmarks,
-                                      decode_detections, region_affine, region_of, ssd_anchor_centres)
+from ringcap.models.blazepose import (ANCHORS, BLAZEPOSE_TO_COCO17, DETECTOR_INPUT, N_BODY_LANDMARKS, BlazePoseDetector,
+                                      BlazePoseLandmarks, decode_detections, region_affine, region_of,
+                                      ssd_anchor_centres)
 from ringcap.pose2d.estimator import PoseEstimator, PoseSettings
 from support import pose2sim_main_person
 
@@ -192,17 +193,10 @@ def test_each_further_pass_crops_the_landmarks_own_region():
     first, _ = one.estimate_boxes(frame, box)
     refined, score = two.estimate_boxes(frame, box)
     assert not np.allclose(first, refined, atol=0.5)
-    # by hand: pass 1's landmarks (all 39, frame px) from the same region, then their own region
+    # by hand: pass 1's landmarks (all 39, frame px) in the box's first region, then in their own region
     rgb = np.ascontiguousarray(frame[..., ::-1])
-    centre = (box[0, :2] + box[0, 2:]) / 2
-    side = float((box[0, 2:] - box[0, :2]).max() * one.settings.padding)
-    x0, y0 = (int(max(v, 0)) for v in centre - side / 2)
-    x1, y1 = int(min(centre[0] + side / 2, rgb.shape[1])), int(min(centre[1] + side / 2, rgb.shape[0]))
-    found = [r for r in one.region_detector.regions(rgb[y0:y1, x0:x1])
-             if np.all((r.centre + (x0, y0) >= box[0, :2]) & (r.centre + (x0, y0) <= box[0, 2:]))]
-    best = min(found, key=lambda r: float(np.linalg.norm(r.centre + (x0, y0) - centre)))
-    marks, _, presence = one.blazepose.in_region(rgb, region_of(best.score, best.keypoints + (x0, y0)))
-    again, visibility, presence = one.blazepose.in_region(rgb, region_of(presence, marks[33:37]))
-    from ringcap.models.blazepose import BLAZEPOSE_TO_COCO17
+    marks, _, presence = one.blazepose.in_region(rgb, one.box_region(rgb, box[0]))
+    alignment = marks[N_BODY_LANDMARKS:N_BODY_LANDMARKS + 4]
+    again, visibility, presence = one.blazepose.in_region(rgb, region_of(presence, alignment))
     np.testing.assert_allclose(refined[0], again[list(BLAZEPOSE_TO_COCO17)], atol=1e-3)
     np.testing.assert_allclose(score[0], visibility[list(BLAZEPOSE_TO_COCO17)] * presence, atol=1e-5)

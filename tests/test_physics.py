@@ -9,7 +9,7 @@ import pyarrow as pa
 import pytest
 from scipy.spatial.transform import Rotation
 
-from ringcap.body import forward_numpy, load_body_model, rest_joints
+from ringcap.body import forward_numpy, load_body_model, rest_joints, rest_vertices
 from ringcap.io import ground_truth as gt
 from ringcap.physics import (PHYSICS_SCHEMA, PhysicsSettings, SmplSequence, TrackingSettings, build_bout_model,
                              build_humanoids, perturb, person_body, physics_metrics, to_table, track_bout)
@@ -197,7 +197,7 @@ def test_torso_capsules_sit_on_the_torso_not_out_of_it(body):
     owner = np.asarray(body.weights).argmax(axis=1)
     for betas in (np.zeros(10), np.clip(rng.normal(0, 0.8, 10), -2, 2)):
         person = person_body(body, betas)
-        verts = body.v_template + body.shapedirs[..., :10] @ betas
+        verts = rest_vertices(body, betas)
         for j in (0, 3, 6, 9):  # pelvis, spine1, spine2, spine3
             ends = person.capsules[j] + person.rest_joints[j]
             z = verts[owner == j, 2]

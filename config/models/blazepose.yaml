@@ -7,8 +7,8 @@
 # The detector finds each person's region (from the face and the hips), the landmark model places 33 landmarks in
 # it, and their extent is the person's box (the full model: one run per region on whole frames); the pose stage runs
 # the heavy landmark model on each tracked box and keeps the 17 COCO keypoints (confidence = landmark visibility x
-# pose presence). heavy and 3 passes were chosen on synthetic bouts (tests/benchmarks/bench_blazepose_synthetic.py),
-# never on real test footage.
+# pose presence). heavy and 3 passes were chosen by their PCK on synthetic bouts
+# (tests/benchmarks/bench_blazepose_synthetic.py), not by the real test footage.
 tracking:
   detector:
     model: mediapipe/pose_detection.tflite

@@ -7,11 +7,12 @@ pelvis joint and ``transl`` (m) is then added, as in SMPL. See README.md beside 
 
 from ringcap.body.data import BodyModelData, make_body_model_data, save_body_model
 from ringcap.body.frames import Y_UP_TO_Z_UP, facing_direction, world_global_orient, world_global_orient_matrix
-from ringcap.body.lbs import BodyModel, BodyOutput, axis_angle_to_matrix, forward_numpy, rest_joints
+from ringcap.body.lbs import (BodyModel, BodyOutput, axis_angle_to_matrix, forward_numpy, rest_joints,
+                              rest_vertices)
 from ringcap.body.loaders import default_body_model_path, load_body_model
 
 __all__ = [
     "BodyModel", "BodyModelData", "BodyOutput", "Y_UP_TO_Z_UP", "axis_angle_to_matrix", "default_body_model_path",
-    "facing_direction", "forward_numpy", "load_body_model", "make_body_model_data", "rest_joints",
+    "facing_direction", "forward_numpy", "load_body_model", "make_body_model_data", "rest_joints", "rest_vertices",
     "save_body_model", "world_global_orient", "world_global_orient_matrix",
 ]

@@ -160,10 +160,14 @@ def forward_numpy(
     return out.vertices.numpy(), out.joints.numpy(), out.coco17.numpy()
 
 
-def rest_joints(data: BodyModelData, betas: np.ndarray) -> np.ndarray:
-    """(S',) betas -> (24, 3) m joints of that shape in the rest (T) pose, canonical frame (Y up, facing +Z)."""
+def rest_vertices(data: BodyModelData, betas: np.ndarray) -> np.ndarray:
+    """(S',) betas -> (V, 3) m vertices of that shape in the rest (T) pose, canonical frame (Y up, facing +Z)."""
     betas = np.asarray(betas, dtype=np.float64).reshape(-1)
     if betas.shape[0] > data.num_betas:
         raise ValueError(f"{betas.shape[0]} betas given, body model {data.name!r} has {data.num_betas} components")
-    shaped = data.v_template + data.shapedirs[..., : betas.shape[0]] @ betas
-    return data.J_regressor @ shaped
+    return data.v_template + data.shapedirs[..., : betas.shape[0]] @ betas
+
+
+def rest_joints(data: BodyModelData, betas: np.ndarray) -> np.ndarray:
+    """(S',) betas -> (24, 3) m joints of that shape in the rest (T) pose, canonical frame (Y up, facing +Z)."""
+    return data.J_regressor @ rest_vertices(data, betas)

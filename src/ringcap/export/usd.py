@@ -35,7 +35,7 @@ import numpy as np
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdSkel, Vt
 from scipy.spatial.transform import Rotation
 
-from ringcap.body import BodyModelData, rest_joints
+from ringcap.body import BodyModelData, rest_joints, rest_vertices
 from ringcap.cameras import Camera, Rig
 from ringcap.errors import StageError
 from ringcap.export.motion import SmplMotion
@@ -105,7 +105,7 @@ def _define_person(stage: Usd.Stage, path: Sdf.Path, motion: SmplMotion, body: B
         trans_attr.Set(Vt.Vec3fArray.FromNumpy(local.astype(np.float32)), code)
     UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets([anim.GetPath()])
 
-    shaped = body.v_template + body.shapedirs[..., : motion.betas.shape[0]] @ motion.betas
+    shaped = rest_vertices(body, motion.betas)
     mesh = UsdGeom.Mesh.Define(stage, path.AppendChild("Body"))
     mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(shaped.astype(np.float32)))
     mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(body.faces), 3, np.int32)))

@@ -37,7 +37,7 @@ from typing import Sequence
 import mujoco
 import numpy as np
 
-from ringcap.body import BodyModelData, rest_joints
+from ringcap.body import BodyModelData, rest_joints, rest_vertices
 from ringcap.joints import SMPL24, SMPL24_PARENTS
 from ringcap.physics.settings import HumanoidSettings
 
@@ -126,7 +126,7 @@ def person_body(data: BodyModelData, betas: np.ndarray, settings: HumanoidSettin
     projections inset by the radius.
     """
     betas = np.asarray(betas, dtype=np.float64).reshape(-1)
-    verts = data.v_template + data.shapedirs[..., : betas.shape[0]] @ betas
+    verts = rest_vertices(data, betas)
     joints = rest_joints(data, betas)
     owner = np.asarray(data.weights).argmax(axis=1)
     capsules = np.zeros((24, 2, 3))

@@ -232,31 +232,36 @@ class PoseEstimator:
     def estimate_boxes(self, frame_bgr: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """BlazePose on one frame's boxes (N, 4) px -> COCO17 keypoints (N, 17, 2) frame px, scores (N, 17).
 
-        The landmark model needs the person turned upright (a lunging or falling person's unrotated crop is
-        misread), so each box's square neighbourhood (long side x ``padding``) goes through BlazePose's detector
-        first: its region whose hip centre lies in the box, nearest the box's centre, sets the crop's centre, size
-        and rotation; without one, the unrotated square around the box. Each of the ``landmark_passes`` after the
-        first crops again around the last pass's alignment points (landmarks 33, 34)."""
+        Pass 1 crops each box's :meth:`box_region`; each of the ``landmark_passes`` after it crops again around the
+        last pass's alignment points (landmarks 33, 34), as MediaPipe's video mode crops from the last landmarks."""
         rgb = np.ascontiguousarray(frame_bgr[..., ::-1])
-        h, w = rgb.shape[:2]
         xy = np.full((len(boxes), N_KEYPOINTS, 2), np.nan, np.float32)
         scores = np.zeros((len(boxes), N_KEYPOINTS), np.float32)
         for i, box in enumerate(np.asarray(boxes, np.float64).reshape(-1, 4)):
-            centre = (box[:2] + box[2:]) / 2
-            side = float(max(box[2] - box[0], box[3] - box[1]) * self.settings.padding)
-            x0, y0 = (int(max(v, 0)) for v in centre - side / 2)
-            x1, y1 = int(min(centre[0] + side / 2, w)), int(min(centre[1] + side / 2, h))
-            region = PersonRegion(0.0, np.repeat(centre[None], 4, axis=0), centre, side, 0.0)
-            if x1 - x0 >= 8 and y1 - y0 >= 8:
-                inside = [r for r in self.region_detector.regions(rgb[y0:y1, x0:x1])
-                          if np.all((r.centre + (x0, y0) >= box[:2]) & (r.centre + (x0, y0) <= box[2:]))]
-                if inside:
-                    best = min(inside, key=lambda r: float(np.linalg.norm(r.centre + (x0, y0) - centre)))
-                    region = region_of(best.score, best.keypoints + np.array([x0, y0], np.float64))
-            marks, visibility, presence = self.blazepose.in_region(rgb, region)
+            marks, visibility, presence = self.blazepose.in_region(rgb, self.box_region(rgb, box))
             for _ in range(self.settings.landmark_passes - 1):
                 region = region_of(presence, marks[N_BODY_LANDMARKS:N_BODY_LANDMARKS + 4])
                 marks, visibility, presence = self.blazepose.in_region(rgb, region)
             xy[i] = marks[list(BLAZEPOSE_TO_COCO17)]
             scores[i] = visibility[list(BLAZEPOSE_TO_COCO17)] * presence
         return xy, scores
+
+    def box_region(self, rgb: np.ndarray, box: np.ndarray) -> PersonRegion:
+        """The landmark model's first region for a box (4,) px of an RGB frame.
+
+        The landmark model needs the person turned upright (a lunging or falling person's unrotated crop is
+        misread), so the box's square neighbourhood (long side x ``padding``) goes through BlazePose's detector: its
+        region whose hip centre lies in the box, nearest the box's centre, sets the crop's centre, size and
+        rotation; without one, the unrotated square around the box."""
+        h, w = rgb.shape[:2]
+        centre = (box[:2] + box[2:]) / 2
+        side = float(max(box[2] - box[0], box[3] - box[1]) * self.settings.padding)
+        x0, y0 = (int(max(v, 0)) for v in centre - side / 2)
+        x1, y1 = int(min(centre[0] + side / 2, w)), int(min(centre[1] + side / 2, h))
+        if x1 - x0 >= 8 and y1 - y0 >= 8:
+            inside = [r for r in self.region_detector.regions(rgb[y0:y1, x0:x1])
+                      if np.all((r.centre + (x0, y0) >= box[:2]) & (r.centre + (x0, y0) <= box[2:]))]
+            if inside:
+                best = min(inside, key=lambda r: float(np.linalg.norm(r.centre + (x0, y0) - centre)))
+                return region_of(best.score, best.keypoints + np.array([x0, y0], np.float64))
+        return PersonRegion(0.0, np.repeat(centre[None], 4, axis=0), centre, side, 0.0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ringcap.body import BodyModelData, rest_joints
+from ringcap.body import BodyModelData, rest_joints, rest_vertices
 from ringcap.synth.motion import BoxerShape
 from ringcap.synth.scene import SKIN_TONES, BoxerLook, Outfit
 
@@ -37,8 +37,7 @@ def make_boxers(data: BodyModelData, n_boxers: int, rng: np.random.Generator
 
 def _shape(data: BodyModelData, betas: np.ndarray, southpaw: bool = False) -> tuple[BoxerShape, np.ndarray]:
     """A body of ``betas`` (S,) and its rest vertices (V, 3) m."""
-    n_betas = len(betas)
-    verts = data.v_template + data.shapedirs[..., :n_betas] @ betas
+    verts = rest_vertices(data, betas)
     joints = rest_joints(data, betas)
     # the sole is the lowest vertex of the feet (the rest pose stands upright)
     ankle_height = float(np.mean(joints[[7, 8], 1]) - verts[:, 1].min())
