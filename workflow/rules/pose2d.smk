@@ -24,6 +24,7 @@ rule track:
     input:
         sources=bout_sources,
         manifest="results/ingest/{bout}/manifest.json",
+        calibration="results/ingest/{bout}/calibration.json",  # the ring gate: where each box's person stands
     output:
         tracks="results/track/{bout}/{camera}.parquet",
         metrics="results/track/{bout}/cameras/{camera}.metrics.json",
@@ -31,6 +32,7 @@ rule track:
         bout=VIDEO_BOUTS,
     params:
         settings=config.get("tracking", {}),
+        roles=config.get("roles", {}),
         n_in_ring=lambda wc: BOUTS[wc.bout].n_in_ring,  # ids the tracker may give: boxers and referees
         ground_truth=lambda wc: BOUTS[wc.bout].ground_truth,
         code=script_code("../scripts/track.py"),

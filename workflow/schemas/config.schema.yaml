@@ -628,6 +628,37 @@ properties:
         type: integer
         minimum: 0
         default: 60
+      ring_gate:
+        description: Only people standing in the ring take the tracker's ids (ringcap.track.ring_gate). Each box's
+          person is placed by his box (the rays through its top and bottom, a standing person of person_height_m
+          between them) and judged by his horizontal distance from the roles' ring centre; a track whose recent
+          detections read beyond the roles' ring radius + margin_m is never given an id, so people outside the
+          ropes cannot take a boxer's or the referee's. To track everyone, set enabled false and
+          tracker.max_tracks 0.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled:
+            description: Judge boxes by where their person stands (needs upright cameras).
+            type: boolean
+            default: true
+          person_height_m:
+            description: The height assumed of everyone in view, m.
+            type: number
+            exclusiveMinimum: 0
+            default: 1.7
+          margin_m:
+            description: How far beyond roles.ring_half_width_m + roles.ring_margin_m a box's person may read and
+              still count as in the ring, m (the height assumption errs by ~10 % of the distance to the camera).
+            type: number
+            minimum: 0
+            default: 1.0
+          window:
+            description: A track is judged by the median of its last this many detections, frames.
+            type: integer
+            minimum: 1
+            default: 15
       identity:
         description: Offline identity smoothing of each camera's tracks (Viterbi over id permutations with the
           whole video in view; ringcap.track.identity).

@@ -17,6 +17,7 @@ from ringcap.io.ground_truth import roles_of
 from ringcap.track.frames import video_frames
 from ringcap.track.gaps import fill_hidden_gaps
 from ringcap.track.identity import IdentitySettings, smooth_identities
+from ringcap.track.ring_gate import RingGate, RingGateSettings
 from ringcap.track.table import Tracks
 from ringcap.track.tracker import Tracker, TrackerSettings
 
@@ -31,6 +32,7 @@ class TrackStageSettings:
     detector: DetectorSettings = field(default_factory=DetectorSettings)
     tracker: TrackerSettings = field(default_factory=TrackerSettings)
     identity: IdentitySettings = field(default_factory=IdentitySettings)
+    ring_gate: RingGateSettings = field(default_factory=RingGateSettings)
     max_bad_frames: int = 10  # undecodable frames tolerated per video (skipped, no detections)
     max_empty_s: float | None = None  # fail when no person is detected for this long (None: only warn)
     # Offline: a hidden boxer's box interpolated between his detections around a gap this long (0: off). On
@@ -43,12 +45,14 @@ class TrackStageSettings:
 
 
 def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStageSettings, *, frame_offset: int = 0,
-                 n_frames: int | None = None, n_persons: int = 0, bout: str | None = None, fps: float = 30.0
-                 ) -> tuple[Tracks, dict[str, Any]]:
+                 n_frames: int | None = None, n_persons: int = 0, bout: str | None = None, fps: float = 30.0,
+                 ring: RingGate | None = None) -> tuple[Tracks, dict[str, Any]]:
     """Detect and track every frame of one video -> (tracks, info with ``n_frames``, ``bad_frames``,
-    ``empty_spans`` (frame ranges without any detection, video frames))."""
+    ``empty_spans`` (frame ranges without any detection, video frames), ``outside_ring_tracks`` (people kept from
+    the ids for standing outside ``ring``; None: no ring test))."""
     detector = make_detector(settings.detector)
-    tracker = Tracker(settings.tracker, max_tracks=n_persons)
+    tracker = Tracker(settings.tracker, max_tracks=n_persons, ring_limit_m=ring.limit_m if ring else None,
+                      ring_window=settings.ring_gate.window)
     rows: dict[str, list] = {"frame": [], "track_id": [], "box": [], "score": [], "hist": []}
     bad: list[int] = []
     empty_spans: list[list[int]] = []
@@ -65,7 +69,8 @@ def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStag
                     empty_spans[-1][1] = index
                 else:
                     empty_spans.append([index, index])
-            tracked = tracker.update(index, image, boxes, scores)
+            tracked = tracker.update(index, image, boxes, scores,
+                                     ring.distances(boxes) if ring is not None and len(boxes) else None)
             for box, score, tid, hist in zip(boxes, scores, tracked.ids, tracked.hists):
                 if tid >= 0:
                     rows["frame"].append(index)
@@ -107,8 +112,12 @@ def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStag
         log.info("camera %s: hidden boxes %d carried -> %d after gap filling", camera, carried,
                  int((score == 0).sum()))
     tracks = Tracks(camera, frame, frame + frame_offset, track_id, box.astype(np.float32), score.astype(np.float32))
+    if ring is not None:
+        log.info("camera %s: %d track(s) kept from the ids for standing outside the ring (> %.1f m from its "
+                 "centre)", camera, tracker.outside_tracks, ring.limit_m)
     return tracks, {"n_frames": read, "bad_frames": bad, "empty_spans": empty_spans,
-                    "n_tracks": int(len(np.unique(tracks.track_id)))}
+                    "n_tracks": int(len(np.unique(tracks.track_id))),
+                    "outside_ring_tracks": tracker.outside_tracks if ring is not None else None}
 
 
 def gt_boxes(gt_keypoints: pa.Table, camera: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -19,7 +19,11 @@ the tracker keeps XMem's idea -- an appearance memory that outlives occlusions -
 * re-identification: an unmatched detection is first compared with lost tracks by long-term appearance only
   (position-free, so a boxer re-entering after an occlusion or from across the ring gets his id back); a new id is
   born only after ``min_hits`` consecutive detections and, when ``max_tracks`` is set (the bout's persons in the ring,
-  boxers and referees), only while fewer ids exist -- otherwise the best-matching lost id is revived.
+  boxers and referees), only while fewer ids exist -- otherwise the best-matching lost id is revived;
+* the ring: given each detection's distance from the ring's centre (:mod:`ringcap.track.ring_gate`) and a limit,
+  only a track whose recent detections stand in the ring is born or revives a lost id, so the people outside the
+  ropes never take one of the capped ids (they stay tentative and unreported). A confirmed track follows its
+  person wherever his box reads (a boxer pushed against the ropes keeps his id).
 """
 
 from __future__ import annotations
@@ -83,6 +87,7 @@ class _Track:
     has_clean_view: bool = False
     coasted: int = 0  # consecutive frames carried on the prediction (hidden)
     history: list[int] = field(default_factory=list)
+    ring_distances: list[float] = field(default_factory=list)  # m, of its detections (NaN: not read)
     last_box: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # (4,) x0 y0 x1 y1 px, last seen
 
     def remember(self, hist: np.ndarray, clean: bool, rate: float) -> None:
@@ -107,10 +112,16 @@ class TrackedFrame:
 class Tracker:
     """Online tracker for one camera: ``update(frame_index, frame, boxes, scores)`` -> :class:`TrackedFrame`."""
 
-    def __init__(self, settings: TrackerSettings, max_tracks: int = 0) -> None:
+    def __init__(self, settings: TrackerSettings, max_tracks: int = 0, ring_limit_m: float | None = None,
+                 ring_window: int = 15) -> None:
+        """``ring_limit_m``: a track whose median distance from the ring's centre over its last ``ring_window``
+        detections exceeds this (m) stands outside the ring and never takes an id (None: no ring test)."""
         settings.validate()
         self.s = settings
         self.max_tracks = settings.max_tracks if settings.max_tracks is not None else max_tracks
+        self.ring_limit_m = ring_limit_m
+        self.ring_window = ring_window
+        self.outside_tracks = 0  # tentative tracks refused an id for standing outside the ring
         self.active: list[_Track] = []  # matched recently (confirmed or tentative)
         self.lost: list[_Track] = []  # confirmed, not seen for a while
         self.next_id = 0
@@ -128,10 +139,14 @@ class Tracker:
         cost[(iou < self.s.min_iou) | (app > self.s.max_appearance_distance)] = INFEASIBLE
         return cost
 
-    def update(self, frame_index: int, frame_bgr: np.ndarray, boxes: np.ndarray, scores: np.ndarray
-               ) -> TrackedFrame:
+    def update(self, frame_index: int, frame_bgr: np.ndarray, boxes: np.ndarray, scores: np.ndarray,
+               ring_distances: np.ndarray | None = None) -> TrackedFrame:
+        """``boxes`` (M, 4) px, ``scores`` (M,), ``ring_distances`` (M,) m each detection's distance from the
+        ring's centre (NaN: not read; None: no ring test)."""
         boxes = np.asarray(boxes, np.float64).reshape(-1, 4)
         scores = np.asarray(scores, np.float64).reshape(-1)
+        ring = (np.full(len(boxes), np.nan) if ring_distances is None
+                else np.asarray(ring_distances, np.float64).reshape(-1))
         self._frame = frame_index
         hists = box_histograms(frame_bgr, boxes)
         pair_iou = box_iou(boxes, boxes) - np.eye(len(boxes)) if len(boxes) else np.zeros((0, 0))
@@ -150,7 +165,7 @@ class Tracker:
             for r, c in zip(rows, cols):
                 if cost[r, c] >= INFEASIBLE:
                     continue
-                self._apply(self.active[r], frame_index, boxes[c], hists[c], clean[c])
+                self._apply(self.active[r], frame_index, boxes[c], hists[c], clean[c], ring[c])
                 matched_tracks.add(r)
                 assigned[c] = True
 
@@ -178,7 +193,8 @@ class Tracker:
         for c in np.nonzero(~assigned & (scores >= self.s.min_score))[0]:
             if self._overlaps_confirmed(boxes[c]):
                 continue  # a second box on a person already tracked this frame (a split or a limb)
-            track = self._reidentify(hists[c], carried + self.lost)
+            # someone standing outside the ring never takes a ring id back, however alike he looks
+            track = None if self._outside([ring[c]]) else self._reidentify(hists[c], carried + self.lost)
             if track is not None:
                 if track in carried:
                     carried.remove(track)
@@ -186,10 +202,10 @@ class Tracker:
                     self.lost.remove(track)
                     self.active.append(track)
                 track.kalman = BoxKalman(boxes[c])
-                self._apply(track, frame_index, boxes[c], hists[c], clean[c])
+                self._apply(track, frame_index, boxes[c], hists[c], clean[c], ring[c])
             else:
                 t = _Track(-1, BoxKalman(boxes[c]), hists[c].copy(), hists[c].copy(), last_frame=frame_index,
-                           has_clean_view=bool(clean[c]))
+                           has_clean_view=bool(clean[c]), ring_distances=[float(ring[c])])
                 t.last_box = boxes[c]
                 self.active.append(t)
 
@@ -198,10 +214,15 @@ class Tracker:
         for i, t in enumerate(self.active):
             if t.track_id >= 0:
                 continue
+            if self._outside(t.ring_distances):
+                if t.hits == self.s.min_hits:
+                    self.outside_tracks += 1
+                continue
             lost = self._reidentify(t.short_memory, self.lost)
             if lost is not None:
                 self.lost.remove(lost)
                 lost.kalman, lost.last_frame, lost.last_box = t.kalman, t.last_frame, t.last_box
+                lost.ring_distances.extend(t.ring_distances)
                 lost.remember(t.short_memory, t.has_clean_view, self.s.memory_rate)
                 self.active[i] = lost
             elif t.hits >= self.s.min_hits and self._id_free():
@@ -222,8 +243,11 @@ class Tracker:
         """Whether ``hidden_ioa`` of the (4,) predicted box lies inside one of this frame's (M, 4) detections."""
         return len(boxes) > 0 and float(box_coverage(predicted, boxes).max()) >= self.s.hidden_ioa
 
-    def _apply(self, t: _Track, frame_index: int, box: np.ndarray, hist: np.ndarray, clean: bool) -> None:
+    def _apply(self, t: _Track, frame_index: int, box: np.ndarray, hist: np.ndarray, clean: bool,
+               ring_distance: float) -> None:
         t.coasted = 0
+        t.ring_distances.append(float(ring_distance))
+        del t.ring_distances[:-self.ring_window]  # only the recent ones are judged
         t.kalman.update(box)
         t.hits = t.hits + 1 if t.last_frame == frame_index - 1 else 1
         t.last_frame = frame_index
@@ -239,6 +263,14 @@ class Tracker:
         """Whether the (4,) box repeats (IoU > DUPLICATE_IOU) the box of a confirmed track detected this frame."""
         live = [t.last_box for t in self.active if t.track_id >= 0 and t.last_frame == self._frame]
         return bool(live) and float(box_iou(box[None], np.stack(live)).max()) > DUPLICATE_IOU
+
+    def _outside(self, distances: list[float]) -> bool:
+        """Whether the median of the last ``ring_window`` read ``distances`` (m) lies beyond the ring's limit."""
+        if self.ring_limit_m is None:
+            return False
+        recent = np.asarray(distances[-self.ring_window:], np.float64)
+        recent = recent[np.isfinite(recent)]
+        return bool(len(recent)) and float(np.median(recent)) > self.ring_limit_m
 
     def _id_free(self) -> bool:
         return self.max_tracks == 0 or self.next_id < self.max_tracks

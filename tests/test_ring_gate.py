@@ -1,0 +1,101 @@
+"""The ring gate: a box places its person on the floor; people outside the ropes never take a ring id."""
+
+import numpy as np
+import pytest
+
+from ringcap.cameras import Camera, Rig
+from ringcap.errors import ConfigError
+from ringcap.track import Tracker, TrackerSettings
+from ringcap.track.ring_gate import RingGateSettings, ring_gate
+from ringcap.triangulate.ring import RoleSettings
+
+HEIGHT_M = 1.7
+FLOOR_Z_M = 0.6  # a canvas above the world's origin: the gate must not assume a floor
+
+
+def _look_at(name: str, centre: np.ndarray, target: np.ndarray) -> Camera:
+    forward = (target - centre) / np.linalg.norm(target - centre)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    down = np.cross(forward, right)
+    R = np.stack([right, down, forward])
+    K = np.array([[800.0, 0, 639.5], [0, 800.0, 359.5], [0, 0, 1]])
+    return Camera(name, K, np.zeros(5), R, -R @ centre, (1280, 720))
+
+
+def _rig() -> Rig:
+    """Four cameras on a 6 m circle, 2.5 m above the canvas, aimed 1 m above its centre at (1, -2)."""
+    ring = np.array([1.0, -2.0, FLOOR_Z_M + 1.0])
+    cams = [_look_at(f"cam0{i + 1}", ring + [6 * np.cos(a), 6 * np.sin(a), 1.5], ring)
+            for i, a in enumerate(np.linspace(0, 2 * np.pi, 4, endpoint=False))]
+    return Rig(tuple(cams))
+
+
+def _box(camera: Camera, feet: np.ndarray, height_m: float = HEIGHT_M) -> np.ndarray:
+    """(4,) px the box of a standing person (a vertical segment, 0.5 m wide) whose feet are at ``feet``."""
+    top = feet + [0, 0, height_m]
+    px = camera.project(np.array([feet, top]))
+    half = 0.25 * 800 / np.linalg.norm(camera.world_to_camera(feet[None])[0])
+    return np.array([px[:, 0].mean() - half, px[1, 1], px[:, 0].mean() + half, px[0, 1]])
+
+
+def test_a_box_places_its_person_and_a_cut_box_reads_farther():
+    rig = _rig()
+    gate = ring_gate(rig, "cam01", RoleSettings(ring_centre_m=(1.0, -2.0, FLOOR_Z_M)), RingGateSettings())
+    assert gate is not None and gate.limit_m == pytest.approx(4.5)
+    cam = rig["cam01"]
+    for offset, expected in (((0.0, 0.0), 0.0), ((1.5, 1.0), np.hypot(1.5, 1.0)), ((-2.5, -1.0), np.hypot(2.5, 1))):
+        feet = np.array([1.0 + offset[0], -2.0 + offset[1], FLOOR_Z_M])
+        assert gate.distances(_box(cam, feet)[None])[0] == pytest.approx(expected, abs=0.05)
+    # someone on the hall floor (1 m below the canvas) beyond the far ropes, his legs hidden by the platform
+    feet = np.array([1.0 - 5.0, -2.0, FLOOR_Z_M - 1.0])
+    box = _box(cam, feet)
+    box[3] = cam.project(np.array([[1.0 - 3.5, -2.0, FLOOR_Z_M]]))[0, 1]  # the platform's edge cuts the box
+    assert gate.distances(box[None])[0] > 6.0
+    lying = np.array([500.0, 400.0, 700.0, 450.0])  # wider than tall: no distance read
+    assert np.isnan(gate.distances(lying[None])[0])
+
+
+def test_disabled_or_disagreeing_cameras():
+    rig = _rig()
+    assert ring_gate(rig, "cam01", RoleSettings(), RingGateSettings(enabled=False)) is None
+    flipped = Rig(tuple(Camera(c.name, c.K, c.dist, np.diag([1.0, -1.0, -1.0]) @ c.R if i % 2 else c.R,
+                               (np.diag([1.0, -1.0, -1.0]) @ c.R if i % 2 else c.R) @ -c.center, c.image_size)
+                        for i, c in enumerate(rig)))
+    with pytest.raises(ConfigError, match="upright"):
+        ring_gate(flipped, "cam01", RoleSettings(), RingGateSettings())
+    with pytest.raises(ConfigError, match="ring_gate"):
+        RingGateSettings(window=0)
+
+
+def _ids_of_outsider(gated: bool) -> list[int]:
+    """Two boxers walk in the ring of cam01 while a third person stands beyond the ropes; the sheet allows three
+    ids (the boxers and a referee who is not in view) -> the ids given to the outsider's box."""
+    rig = _rig()
+    gate = ring_gate(rig, "cam01", RoleSettings(ring_centre_m=(1.0, -2.0, FLOOR_Z_M)), RingGateSettings())
+    assert gate is not None
+    cam = rig["cam01"]
+    tracker = Tracker(TrackerSettings(), max_tracks=3, ring_limit_m=gate.limit_m if gated else None)
+    colours = ((40, 40, 200), (200, 60, 30), (30, 200, 30))
+    outsider_ids = []
+    for i in range(40):
+        feet = [np.array([1.0 + 0.02 * i, -2.8, FLOOR_Z_M]), np.array([1.0 - 0.02 * i, -0.8, FLOOR_Z_M]),
+                np.array([1.0 - 5.5, -2.0 + 0.03 * i, FLOOR_Z_M])]  # the third 5.5 m from the centre
+        boxes = np.stack([_box(cam, f) for f in feet])
+        img = np.full((720, 1280, 3), 90, np.uint8)
+        for b, colour in zip(boxes, colours):
+            x0, y0, x1, y1 = b.astype(int)
+            img[y0:y1, x0:x1] = (120, 150, 200)
+            img[(y0 + y1) // 2:(y0 + y1) // 2 + (y1 - y0) // 3, x0:x1] = colour  # trunks
+        out = tracker.update(i, img, boxes, np.full(3, 0.9), gate.distances(boxes) if gated else None)
+        if i >= 5:
+            assert out.ids[0] >= 0 and out.ids[1] >= 0 and out.ids[0] != out.ids[1]
+            outsider_ids.append(int(out.ids[2]))
+    if gated:
+        assert tracker.outside_tracks == 1
+    return outsider_ids
+
+
+def test_only_people_in_the_ring_take_the_ring_ids():
+    assert set(_ids_of_outsider(gated=False)) == {2}  # without the gate he takes the referee's id
+    assert set(_ids_of_outsider(gated=True)) == {-1}
