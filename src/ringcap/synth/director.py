@@ -126,14 +126,19 @@ def write_script(rng: np.random.Generator, seconds: float, n_boxers: int) -> Scr
     return Script(tuple(segs), tuple(actions))
 
 
-def pair_distance(t_s: np.ndarray, segments: tuple[Segment, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """(T,) s -> desired distance between the boxers' stance centres (T,) m, and the clinch flag (T,) bool."""
+def pair_distance(t_s: np.ndarray, segments: tuple[Segment, ...], clinch_m: float = CLINCH_DISTANCE_M
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(T,) s -> desired distance between the boxers' stance centres (T,) m, and the clinch flag (T,) bool.
+
+    ``clinch_m`` is the stance-centre distance of a clinch: the motion widens it for a pair of deep chests. It
+    changes the distance only inside the clinch segments (their ramps lie inside them).
+    """
     d = np.full(t_s.shape, RANGE_DISTANCE_M)
     clinch = np.zeros(t_s.shape, dtype=bool)
     for seg in segments:
         if seg.kind == "range":
             continue
-        target = EXCHANGE_DISTANCE_M if seg.kind == "exchange" else CLINCH_DISTANCE_M
+        target = EXCHANGE_DISTANCE_M if seg.kind == "exchange" else clinch_m
         ramp = 0.35 if seg.kind == "exchange" else 0.55
         rise = np.clip((t_s - seg.start_s) / ramp, 0, 1)
         fall = np.clip((seg.end_s - t_s) / ramp, 0, 1)
