@@ -2,7 +2,8 @@
 
 ``generate_motion`` writes a seeded script (director), lays out footwork, then solves each frame's pose by
 kinematics: root and spine from the torso channels, legs by two-bone IK onto planted or stepping ankles, arms by
-two-bone IK onto guard, punch and clinch targets. Fists are pulled back where they would pass into the opponent.
+two-bone IK onto guard, punch and clinch targets. Fists are pulled back where they would pass into the opponent;
+clinched boxers stand as far apart as their torsos' depth needs.
 """
 
 from __future__ import annotations
@@ -12,8 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ringcap.errors import ConfigError
+from ringcap.eval.physics import interpenetration_depth_mm
 from ringcap.synth import kinematics as kin
-from ringcap.synth.director import Script, pair_distance, circling_rate, write_script
+from ringcap.synth.director import CLINCH_DISTANCE_M, Script, pair_distance, circling_rate, write_script
 from ringcap.synth.footwork import FeetTrack, pair_layout, stance_feet, step_feet
 from ringcap.synth.repertoire import DEFENCES, PUNCHES, Action, envelope
 
@@ -30,24 +32,37 @@ LEG_REACH = 0.96  # fraction of straight-leg length at the deepest planted foot:
 # 0.15 s left pelvis accelerations of 0.9 g (median, demo01) that no pair of feet pushes: the physics humanoids
 # tracking that truth needed a root residual of 26 % of body weight (median). 0.4 s: 0.25 g and 15 %.
 PELVIS_SMOOTHING_S = 0.4
+CLINCH_LEAN = 8 * DEG  # the chest leans into the opponent
+# The chest bends sideways in a clinch so that the heads pass beside each other: at 10 deg they met head on once the
+# chests stood apart (the physics stage's capsules 26-40 mm into each other), at 20 deg they clear.
+CLINCH_SIDE_BEND = 20 * DEG
 CANON_FWD, CANON_LEFT, CANON_UP = np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
 
 # Sphere radius (m) per SMPL24 joint for body-to-body proximity; the hands carry gloves.
 JOINT_RADIUS_M = np.array([0.11, 0.09, 0.09, 0.12, 0.06, 0.06, 0.12, 0.05, 0.05, 0.12, 0.05, 0.05,
                            0.06, 0.07, 0.07, 0.10, 0.06, 0.06, 0.045, 0.045, 0.04, 0.04, 0.06, 0.06])
 HAND_JOINTS = (J["left_hand"], J["right_hand"])
+# Joints whose vertex-fitted capsules (BoxerShape.torso_ends) keep clinched boxers apart: the spheres above sit on
+# the joints and miss the chest's depth in front of the spine (~0.18 m), so at CLINCH_DISTANCE_M the true chests
+# passed ~7 cm into each other while the spheres barely touched.
+TORSO_JOINTS = (J["pelvis"], J["spine1"], J["spine2"], J["spine3"], J["neck"], J["left_collar"], J["right_collar"],
+                J["head"])
+CLINCH_CONTACT_M = 0.005  # overlap of the torso capsules a clinch settles at: the chests touch
 TARGET_JOINT = {"head": J["head"], "body": J["spine1"]}
 
 
 @dataclass(frozen=True)
 class BoxerShape:
     """A boxer's body: ``betas`` (S,), ``rest_joints`` (24, 3) m canonical frame, ``ankle_height_m`` above the sole,
-    ``southpaw`` stance."""
+    ``southpaw`` stance; ``torso_ends`` (K, 2, 3) m capsule end points relative to the K ``TORSO_JOINTS`` (canonical
+    frame) and their ``torso_radii`` (K,) m (``bodies.torso_capsules``)."""
 
     betas: np.ndarray
     rest_joints: np.ndarray
     ankle_height_m: float
     southpaw: bool
+    torso_ends: np.ndarray
+    torso_radii: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -117,8 +132,8 @@ def _channels(t: np.ndarray, actions: list[Action], mirror: float) -> _Channels:
             ch.block += block * env
         elif a.kind == "clinch":
             ch.clinch = np.maximum(ch.clinch, envelope(t, a.start_s, a.peak_s, a.end_s - 0.5, a.end_s))
-    ch.lean += 8 * DEG * ch.clinch
-    ch.side += 10 * DEG * ch.clinch  # heads pass beside each other
+    ch.lean += CLINCH_LEAN * ch.clinch
+    ch.side += CLINCH_SIDE_BEND * ch.clinch  # heads pass beside each other
     return ch
 
 
@@ -332,20 +347,10 @@ def generate_motion(shapes: tuple[BoxerShape, ...], seconds: float, fps: float, 
     axis = np.stack([np.cos(theta), np.sin(theta)], axis=-1)
     channels = [_channels(t, [a for a in script.actions if a.person == p], -1.0 if s.southpaw else 1.0)
                 for p, s in enumerate(shapes)]
-    for _ in range(4):  # widen the pair distance wherever the two boxers' feet would meet
-        tracks = [_feet(shape, p, n, mid, dist, axis, theta, fps) for p, shape in enumerate(shapes)]
-        if n == 1:
-            break
-        deficit = np.maximum(FOOT_CLEARANCE_M - _feet_distance(tracks[0], tracks[1]), 0.0) * ~clinch
-        if deficit.max() < 0.005:
-            break
-        grown = np.maximum.reduce([np.roll(deficit, k) for k in range(-int(fps // 2), int(fps // 2) + 1)])
-        dist = dist + 1.5 * _smooth(grown, fps, 0.3)
-    solves: list[_Solve] = []
-    for p, shape in enumerate(shapes):
-        facing = theta if p == 0 else theta + np.pi
-        mirror = -1.0 if shape.southpaw else 1.0
-        solves.append(_body_and_legs(shape, facing, tracks[p], channels[p], fps, mirror))
+    layout = _Layout(mid, axis, theta, clinch, fps)
+    solves = _solve_bodies(shapes, channels, dist, layout)
+    if n == 2 and clinch.any():
+        solves = _clinch_apart(shapes, channels, solves, layout, t, script)
     base = [s.fk()[0] for s in solves]
     for p, s in enumerate(solves):
         other = base[1 - p] if n == 2 else None
@@ -356,6 +361,70 @@ def generate_motion(shapes: tuple[BoxerShape, ...], seconds: float, fps: float, 
         _separate_hands(solves, clinch)
     boxers = tuple(_finish(s, [a for a in script.actions if a.person == p], t) for p, s in enumerate(solves))
     return BoutMotion(float(fps), boxers, clinch, script.actions, script)
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where the pair stands: midpoint ``mid`` (T, 2) m, pair axis ``axis`` (T, 2) unit and its angle ``theta``
+    (T,) rad (boxer 0 at mid - d/2 axis), the ``clinch`` flag (T,) bool, at ``fps``."""
+
+    mid: np.ndarray
+    axis: np.ndarray
+    theta: np.ndarray
+    clinch: np.ndarray
+    fps: float
+
+
+def _solve_bodies(shapes: tuple[BoxerShape, ...], channels: list[_Channels], dist: np.ndarray, layout: _Layout
+                  ) -> list[_Solve]:
+    """Feet, root, spine, head and legs of each boxer at stance-centre distance ``dist`` (T,) m; the distance grows
+    wherever the two boxers' feet would meet outside clinches."""
+    n, fps, clinch = len(shapes), layout.fps, layout.clinch
+    for _ in range(4):
+        tracks = [_feet(shape, p, n, layout.mid, dist, layout.axis, layout.theta, fps)
+                  for p, shape in enumerate(shapes)]
+        if n == 1:
+            break
+        deficit = np.maximum(FOOT_CLEARANCE_M - _feet_distance(tracks[0], tracks[1]), 0.0) * ~clinch
+        if deficit.max() < 0.005:
+            break
+        grown = np.maximum.reduce([np.roll(deficit, k) for k in range(-int(fps // 2), int(fps // 2) + 1)])
+        dist = dist + 1.5 * _smooth(grown, fps, 0.3)
+    solves: list[_Solve] = []
+    for p, shape in enumerate(shapes):
+        facing = layout.theta if p == 0 else layout.theta + np.pi
+        mirror = -1.0 if shape.southpaw else 1.0
+        solves.append(_body_and_legs(shape, facing, tracks[p], channels[p], fps, mirror))
+    return solves
+
+
+def _clinch_apart(shapes: tuple[BoxerShape, ...], channels: list[_Channels], solves: list[_Solve], layout: _Layout,
+                  t: np.ndarray, script: Script, passes: int = 4) -> list[_Solve]:
+    """Widen the clinch distance (one for the pair: their chests' depth sets it) until the two torsos' capsules
+    touch (``CLINCH_CONTACT_M``) instead of passing into each other; the solves at the widened distance. Only the
+    clinch segments' distance changes, so a bout without clinches keeps its motion bit for bit."""
+    clinch_m = CLINCH_DISTANCE_M
+    for _ in range(passes):
+        excess = float(_torso_overlap_m(solves[0], solves[1])[layout.clinch].max()) - CLINCH_CONTACT_M
+        if excess < 0.002:
+            break
+        clinch_m += excess  # the chests face each other along the pair axis: a metre apart is a metre less overlap
+        solves = _solve_bodies(shapes, channels, pair_distance(t, script.segments, clinch_m)[0], layout)
+    return solves
+
+
+def _torso_capsules(s: _Solve) -> np.ndarray:
+    """(T, K, 2, 3) m world end points of the boxer's ``TORSO_JOINTS`` capsules."""
+    joints, glob = s.fk()
+    idx = list(TORSO_JOINTS)
+    return joints[:, idx, None] + np.einsum("tkab,kpb->tkpa", glob[:, idx], s.shape.torso_ends)
+
+
+def _torso_overlap_m(a: _Solve, b: _Solve) -> np.ndarray:
+    """(T,) m deepest overlap of the two boxers' torso capsules (0 where they do not touch)."""
+    depth_mm = interpenetration_depth_mm(_torso_capsules(a), a.shape.torso_radii, _torso_capsules(b),
+                                         b.shape.torso_radii)
+    return depth_mm / 1000.0
 
 
 def _feet(shape: BoxerShape, p: int, n: int, mid: np.ndarray, dist: np.ndarray, axis: np.ndarray,
