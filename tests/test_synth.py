@@ -11,8 +11,10 @@ import pyarrow.parquet as pq
 import pytest
 
 from ringcap.body import forward_numpy, load_body_model, world_global_orient_matrix
+from ringcap.eval.physics import interpenetration_depth_mm
 from ringcap.io import ground_truth as gt
 from ringcap.io.calibration import read_calibration
+from ringcap.physics.humanoid import person_body
 from ringcap.synth import kinematics as kin
 from ringcap.synth.bodies import make_boxers
 from ringcap.synth.bout import SynthSettings, keypoint_visibility, synthesize_bout
@@ -266,6 +268,30 @@ def test_boxers_do_not_interpenetrate_outside_clinches(body):
         assert pen[~m.clinch].max() < 0.03
         dist = np.linalg.norm(a.joints[:, 0, :2] - b.joints[:, 0, :2], axis=-1)
         assert dist[~m.clinch].min() > 0.5
+
+
+def _torso_capsules(body, boxer) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 8, 2, 3) m world end points and (8,) m radii of the physics humanoid's capsules (fitted to the shaped
+    mesh's vertices, so the chest has its depth) on the pelvis, spine, neck, collars and head."""
+    torso = [0, 3, 6, 9, 12, 13, 14, 15]
+    ends, radii = person_body(body, boxer.shape.betas).segments()
+    local = kin.matrix_from_rotvec(np.concatenate([boxer.global_orient[:, None], boxer.body_pose], axis=1))
+    joints, glob = kin.forward_kinematics(boxer.shape.rest_joints, local, boxer.transl)
+    return joints[:, torso, None] + np.einsum("tjab,jkb->tjka", glob[:, torso], ends[torso]), radii[torso]
+
+
+def test_clinched_torsos_touch_without_passing_into_each_other(body):
+    # judged with capsules fitted to the mesh, not the joint spheres: at the old clinch distance the spheres barely
+    # touched while the true chests passed 7-8 cm into each other (physics cannot reproduce such a truth)
+    for seed in (0, 3):
+        m = _motion(body, seed, 20.0, 30)
+        assert m.clinch.sum() > 30
+        (ca, ra), (cb, rb) = (_torso_capsules(body, b) for b in m.boxers)
+        depth_mm = interpenetration_depth_mm(ca[m.clinch], ra, cb[m.clinch], rb)
+        assert depth_mm.max() < 15.0
+        a, b = m.boxers
+        pelvis_m = np.linalg.norm(a.joints[m.clinch, 0, :2] - b.joints[m.clinch, 0, :2], axis=-1)
+        assert pelvis_m.min() < 0.6  # still a clinch: the torsos touch
 
 
 def test_repertoire_covers_stances_and_clinch(body):
