@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -135,7 +134,6 @@ def test_gt_boxes_match_rendered_silhouettes(bout, body):
     boxes = np.stack([kp[c].to_numpy() for c in gt.BOX_COLUMNS], axis=1)
     cams, bframes, persons = kp["camera"].to_pylist(), kp["bout_frame"].to_numpy(), kp["person"].to_numpy()
     rles, areas = kp["mask_rle"].to_pylist(), kp["mask_area_px"].to_numpy()
-    frames_ = kp["frame"].to_numpy()
     ious = []
     for r in range(kp.num_rows):
         cam = rig[cams[r]]
