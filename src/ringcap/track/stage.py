@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import os
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import pyarrow as pa
@@ -23,6 +23,12 @@ from ringcap.track.tracker import Tracker, TrackerSettings
 
 log = logging.getLogger(__name__)
 GT_MIN_MASK_PX = 150  # truth boxes of persons showing fewer pixels are not expected to be detected
+
+
+class BoxDetector(Protocol):
+    """What the stage needs of a detector: a BGR frame -> (boxes (M, 4) x0 y0 x1 y1 px, scores (M,))."""
+
+    def detect(self, frame_bgr: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 @dataclass(frozen=True)
@@ -46,11 +52,12 @@ class TrackStageSettings:
 
 def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStageSettings, *, frame_offset: int = 0,
                  n_frames: int | None = None, n_persons: int = 0, bout: str | None = None, fps: float = 30.0,
-                 ring: RingGate | None = None) -> tuple[Tracks, dict[str, Any]]:
+                 ring: RingGate | None = None, detector: BoxDetector | None = None) -> tuple[Tracks, dict[str, Any]]:
     """Detect and track every frame of one video -> (tracks, info with ``n_frames``, ``bad_frames``,
     ``empty_spans`` (frame ranges without any detection, video frames), ``outside_ring_tracks`` (people kept from
-    the ids for standing outside ``ring``; None: no ring test))."""
-    detector = make_detector(settings.detector)
+    the ids for standing outside ``ring``; None: no ring test)). ``detector``: one other than the settings' (a
+    benchmark's truth boxes), called on each decoded frame in order."""
+    detector = detector if detector is not None else make_detector(settings.detector)
     tracker = Tracker(settings.tracker, max_tracks=n_persons, ring_limit_m=ring.limit_m if ring else None,
                       ring_window=settings.ring_gate.window)
     rows: dict[str, list] = {"frame": [], "track_id": [], "box": [], "score": [], "hist": []}

@@ -39,6 +39,11 @@ from ringcap.track.appearance import bhattacharyya, box_histograms, without_shar
 from ringcap.track.kalman import BoxKalman
 
 INFEASIBLE = 1e6
+# A detection whose box lies this much inside another's shows mostly the other person (box_histograms then falls
+# back to the whole box): it does not update the short-term memory. On a synthetic referee bout (seed 4900, cam03,
+# the truth's boxes) a boxer passing behind his opponent took the opponent's colours into his short memory and then
+# the opponent's box: boxer IDF1 0.71.
+MIXED_COVERAGE = 0.5
 DUPLICATE_IOU = 0.7  # boxes overlapping this much show the same person
 
 
@@ -90,8 +95,11 @@ class _Track:
     ring_distances: list[float] = field(default_factory=list)  # m, of its detections (NaN: not read)
     last_box: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # (4,) x0 y0 x1 y1 px, last seen
 
-    def remember(self, hist: np.ndarray, clean: bool, rate: float) -> None:
-        self.short_memory = 0.5 * self.short_memory + 0.5 * hist
+    def remember(self, hist: np.ndarray, clean: bool, rate: float, own: bool = True) -> None:
+        """Fold a detection's histogram into the memories: the short one unless the box is mostly inside another
+        (``own`` False: its pixels are the other person's), the long one only from ``clean`` views."""
+        if own:
+            self.short_memory = 0.5 * self.short_memory + 0.5 * hist
         if clean:
             self.long_memory = hist.copy() if not self.has_clean_view else (1 - rate) * self.long_memory + rate * hist
             self.has_clean_view = True
@@ -151,6 +159,8 @@ class Tracker:
         hists = box_histograms(frame_bgr, boxes)
         pair_iou = box_iou(boxes, boxes) - np.eye(len(boxes)) if len(boxes) else np.zeros((0, 0))
         clean = np.asarray((pair_iou <= self.s.clean_iou).all(axis=1)) if len(boxes) else np.zeros(0, bool)
+        cover = box_coverage(boxes, boxes) - np.eye(len(boxes)) if len(boxes) else np.zeros((0, 0))
+        own = cover.max(axis=1, initial=0.0) < MIXED_COVERAGE if len(boxes) else np.zeros(0, bool)
         ids = np.full(len(boxes), -1, np.int64)
         assigned = np.zeros(len(boxes), bool)
 
@@ -165,7 +175,7 @@ class Tracker:
             for r, c in zip(rows, cols):
                 if cost[r, c] >= INFEASIBLE:
                     continue
-                self._apply(self.active[r], frame_index, boxes[c], hists[c], clean[c], ring[c])
+                self._apply(self.active[r], frame_index, boxes[c], hists[c], clean[c], ring[c], own[c])
                 matched_tracks.add(r)
                 assigned[c] = True
 
@@ -202,7 +212,7 @@ class Tracker:
                     self.lost.remove(track)
                     self.active.append(track)
                 track.kalman = BoxKalman(boxes[c])
-                self._apply(track, frame_index, boxes[c], hists[c], clean[c], ring[c])
+                self._apply(track, frame_index, boxes[c], hists[c], clean[c], ring[c], own[c])
             else:
                 t = _Track(-1, BoxKalman(boxes[c]), hists[c].copy(), hists[c].copy(), last_frame=frame_index,
                            has_clean_view=bool(clean[c]), ring_distances=[float(ring[c])])
@@ -244,14 +254,14 @@ class Tracker:
         return len(boxes) > 0 and float(box_coverage(predicted, boxes).max()) >= self.s.hidden_ioa
 
     def _apply(self, t: _Track, frame_index: int, box: np.ndarray, hist: np.ndarray, clean: bool,
-               ring_distance: float) -> None:
+               ring_distance: float, own: bool = True) -> None:
         t.coasted = 0
         t.ring_distances.append(float(ring_distance))
         del t.ring_distances[:-self.ring_window]  # only the recent ones are judged
         t.kalman.update(box)
         t.hits = t.hits + 1 if t.last_frame == frame_index - 1 else 1
         t.last_frame = frame_index
-        t.remember(hist, bool(clean), self.s.memory_rate)
+        t.remember(hist, bool(clean), self.s.memory_rate, bool(own))
         t.history.append(frame_index)
         t.last_box = box
 
