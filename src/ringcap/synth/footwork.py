@@ -22,6 +22,13 @@ STEP_DURATION_S = 0.26
 STEP_LIFT_M = 0.05
 STEP_TRIGGER_M = 0.09
 STEP_TRIGGER_RAD = 14 * DEG
+# In a clinch the feet stand square and wide under the hips: in the fighting stance the lead feet stood 8 cm apart
+# along the pair axis at the clinch distance, so the two boxers' thighs and knees passed ~10 cm into each other.
+CLINCH_HALF_LENGTH_M = 0.05
+CLINCH_HALF_WIDTH_M = 0.16
+# ... and both boxers' feet step to their own left: square to each other, their feet would meet toe to toe; so the
+# left foot of one stands beside (not in front of) the other's right foot, 2x this apart across the pair axis
+CLINCH_STAGGER_M = 0.06
 
 
 @dataclass(frozen=True)
@@ -34,13 +41,24 @@ class FeetTrack:
     planted: np.ndarray
 
 
-def stance_feet(center: np.ndarray, facing: np.ndarray, southpaw: bool) -> tuple[np.ndarray, np.ndarray]:
-    """(T, 2) m centre and (T,) rad facing -> desired feet: (T, 2, 2) xy [left, right] m and (T, 2) yaw rad."""
+def stance_feet(center: np.ndarray, facing: np.ndarray, southpaw: bool, square: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 2) m centre and (T,) rad facing -> desired feet: (T, 2, 2) xy [left, right] m and (T, 2) yaw rad.
+
+    ``square`` (T,) in [0, 1] blends the fighting stance toward the clinch's square, wide one (None: fighting
+    stance throughout, computed exactly as without it)."""
     fwd = np.stack([np.cos(facing), np.sin(facing)], axis=-1)
     left = np.stack([-np.sin(facing), np.cos(facing)], axis=-1)
     mirror = -1.0 if southpaw else 1.0  # orthodox: left foot leads
-    lead = center + STANCE_HALF_LENGTH_M * fwd + mirror * STANCE_HALF_WIDTH_M * left
-    rear = center - STANCE_HALF_LENGTH_M * fwd - mirror * STANCE_HALF_WIDTH_M * left
+    half_length: float | np.ndarray = STANCE_HALF_LENGTH_M
+    half_width: float | np.ndarray = STANCE_HALF_WIDTH_M
+    if square is not None:
+        w = np.asarray(square)[:, None]
+        half_length = STANCE_HALF_LENGTH_M + w * (CLINCH_HALF_LENGTH_M - STANCE_HALF_LENGTH_M)
+        half_width = STANCE_HALF_WIDTH_M + w * (CLINCH_HALF_WIDTH_M - STANCE_HALF_WIDTH_M)
+        center = center + CLINCH_STAGGER_M * w * left
+    lead = center + half_length * fwd + mirror * half_width * left
+    rear = center - half_length * fwd - mirror * half_width * left
     lead_yaw = facing + mirror * LEAD_FOOT_YAW
     rear_yaw = facing + mirror * REAR_FOOT_YAW
     if southpaw:
