@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ringcap.body import BodyModelData, rest_joints, rest_vertices
-from ringcap.synth.motion import TORSO_JOINTS, BoxerShape
+from ringcap.synth.motion import ARM_JOINTS, TORSO_JOINTS, BoxerShape
 from ringcap.synth.scene import SKIN_TONES, BoxerLook, Outfit
 
 N_BETAS = 10
@@ -42,13 +42,17 @@ def _shape(data: BodyModelData, betas: np.ndarray, southpaw: bool = False) -> tu
     # the sole is the lowest vertex of the feet (the rest pose stands upright)
     ankle_height = float(np.mean(joints[[7, 8], 1]) - verts[:, 1].min())
     ends, radii = torso_capsules(verts, joints, np.asarray(data.weights))
-    return BoxerShape(betas, joints, ankle_height, southpaw, ends, radii), verts
+    arm_ends, arm_radii = torso_capsules(verts, joints, np.asarray(data.weights), ARM_JOINTS, round_limbs=True)
+    return BoxerShape(betas, joints, ankle_height, southpaw, ends, radii, arm_ends, arm_radii), verts
 
 
-def torso_capsules(verts: np.ndarray, joints: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def torso_capsules(verts: np.ndarray, joints: np.ndarray, weights: np.ndarray,
+                   which: tuple[int, ...] = TORSO_JOINTS, round_limbs: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Capsules across the torso for body-to-body proximity: rest vertices (V, 3) m, rest joints (24, 3) m and
-    skinning weights (V, 24) -> end points (K, 2, 3) m relative to each of the K ``TORSO_JOINTS`` (canonical frame:
-    Y up, facing +Z) and radii (K,) m.
+    skinning weights (V, 24) -> end points (K, 2, 3) m relative to each of the K joints ``which`` (default
+    ``TORSO_JOINTS``; canonical frame: Y up, facing +Z) and radii (K,) m. The arms (``ARM_JOINTS``) lie along X in
+    the rest pose too, so the same fit gives their capsules; ``round_limbs`` takes the larger of the up-down and
+    front-back half extents as the radius (a limb is round, a torso deeper than it is thick is not).
 
     A joint's capsule is fitted to the vertices whose largest weight is that joint: its axis runs across the body
     (canonical X) through the middle of their up-down and front-back extents (2nd-98th percentiles), its radius is
@@ -56,12 +60,12 @@ def torso_capsules(verts: np.ndarray, joints: np.ndarray, weights: np.ndarray) -
     spine joint misses by ~7 cm), and its ends are their side-to-side extent inset by the radius.
     """
     owner = weights.argmax(axis=1)
-    ends = np.zeros((len(TORSO_JOINTS), 2, 3))
-    radii = np.zeros(len(TORSO_JOINTS))
-    for k, j in enumerate(TORSO_JOINTS):
+    ends = np.zeros((len(which), 2, 3))
+    radii = np.zeros(len(which))
+    for k, j in enumerate(which):
         lo, hi = np.percentile(verts[owner == j] - joints[j], [2.0, 98.0], axis=0)
         centre = 0.5 * (lo + hi)
-        radii[k] = 0.5 * (hi[2] - lo[2])
+        radii[k] = 0.5 * (max(hi[1] - lo[1], hi[2] - lo[2]) if round_limbs else hi[2] - lo[2])
         half = max(0.0, 0.5 * (hi[0] - lo[0]) - radii[k])  # a narrow part (the head) is a sphere
         ends[k] = centre + np.outer([-1.0, 1.0], [half, 0.0, 0.0])
     return ends, radii

@@ -16,7 +16,7 @@ from ringcap.errors import ConfigError
 from ringcap.eval.physics import interpenetration_depth_mm
 from ringcap.synth import kinematics as kin
 from ringcap.synth.director import CLINCH_DISTANCE_M, Script, pair_distance, circling_rate, write_script
-from ringcap.synth.footwork import FeetTrack, pair_layout, stance_feet, step_feet
+from ringcap.synth.footwork import CLINCH_STAGGER_M, FeetTrack, pair_layout, stance_feet, step_feet
 from ringcap.synth.repertoire import DEFENCES, PUNCHES, Action, envelope
 
 DEG = np.pi / 180.0
@@ -47,15 +47,25 @@ HAND_JOINTS = (J["left_hand"], J["right_hand"])
 # passed ~7 cm into each other while the spheres barely touched.
 TORSO_JOINTS = (J["pelvis"], J["spine1"], J["spine2"], J["spine3"], J["neck"], J["left_collar"], J["right_collar"],
                 J["head"])
+# Upper arm, forearm, palm and fingers of both arms: their capsules keep clinched arms out of the opponent
+ARM_JOINTS = (J["left_shoulder"], J["left_elbow"], J["left_wrist"], J["left_hand"], J["right_shoulder"],
+              J["right_elbow"], J["right_wrist"], J["right_hand"])
 CLINCH_CONTACT_M = 0.005  # overlap of the torso capsules a clinch settles at: the chests touch
 TARGET_JOINT = {"head": J["head"], "body": J["spine1"]}
+# Clinch tie-up: (torso joint whose capsule the glove wraps, rise along my chest's up, m) for [left, right] hand
+WRAP_LEVELS = (("spine2", 0.0), ("spine3", 0.05))
+WRAP_ANGLE = 40 * DEG  # from straight behind the opponent's chest toward the flank
+ARM_SAMPLES = (0.0, 0.25, 0.5, 0.75, 1.0)  # fractions along each arm capsule sampled for contact
+ARM_CLEARANCE_M = 0.015  # extra gap kept, for the mesh-fitted capsules' differences from these
+CLINCH_ARM_SMOOTH_S = 0.2
 
 
 @dataclass(frozen=True)
 class BoxerShape:
     """A boxer's body: ``betas`` (S,), ``rest_joints`` (24, 3) m canonical frame, ``ankle_height_m`` above the sole,
     ``southpaw`` stance; ``torso_ends`` (K, 2, 3) m capsule end points relative to the K ``TORSO_JOINTS`` (canonical
-    frame) and their ``torso_radii`` (K,) m (``bodies.torso_capsules``)."""
+    frame) and their ``torso_radii`` (K,) m (``bodies.torso_capsules``); ``arm_ends`` (8, 2, 3) m / ``arm_radii``
+    (8,) m the same for the ``ARM_JOINTS`` (empty: no arm contact in clinches)."""
 
     betas: np.ndarray
     rest_joints: np.ndarray
@@ -63,6 +73,8 @@ class BoxerShape:
     southpaw: bool
     torso_ends: np.ndarray
     torso_radii: np.ndarray
+    arm_ends: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 3)))
+    arm_radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass(frozen=True)
@@ -179,6 +191,9 @@ def _body_and_legs(shape: BoxerShape, facing: np.ndarray, feet: FeetTrack, ch: _
     pelvis = np.zeros((T, 3))
     pelvis[:, :2] = (_smooth(feet.ankle_m[:, :, :2].mean(axis=1), fps, PELVIS_SMOOTHING_S)
                      + (ch.shift[:, None] * fwd)[:, :2])
+    if ch.clinch.any():  # the feet's clinch stagger (footwork.CLINCH_STAGGER_M) leaves the body square to the opponent
+        lateral = np.stack([-np.sin(facing), np.cos(facing)], axis=-1)
+        pelvis[:, :2] -= CLINCH_STAGGER_M * _smooth(ch.clinch, fps, PELVIS_SMOOTHING_S)[:, None] * lateral
     # height: the highest pelvis that keeps both ankles within LEG_REACH of the straight leg
     legs = ((J["left_hip"], J["left_knee"], J["left_ankle"]), (J["right_hip"], J["right_knee"], J["right_ankle"]))
     z_bound = np.full(T, np.inf)
@@ -229,9 +244,10 @@ def _chest_frame(glob: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return g @ CANON_FWD, g @ CANON_LEFT, g @ CANON_UP
 
 
-def _arm_targets(me: _Solve, joints: np.ndarray, other: np.ndarray | None, actions: list[Action], t: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Hand targets (T, 2, 3) m and elbow poles (T, 2, 3) [left, right] from guard, punches and clinch."""
+def _arm_targets(me: _Solve, joints: np.ndarray, other: np.ndarray | None, actions: list[Action], t: np.ndarray,
+                 opponent: _Solve | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Hand targets (T, 2, 3) m and elbow poles (T, 2, 3) [left, right] from guard, punches and clinch; ``other``
+    (T, 24, 3) m the opponent's joints before its arms are solved, ``opponent`` its solve (for the clinch)."""
     fwd, left, up = _chest_frame(me.glob)
     neck = joints[:, J["neck"]]
     m = me.mirror
@@ -280,15 +296,41 @@ def _arm_targets(me: _Solve, joints: np.ndarray, other: np.ndarray | None, actio
                       "hook": lateral * left + 0.3 * up - 0.3 * fwd,
                       "uppercut": -up + 0.3 * fwd}[spec.path]
         poles[:, hand] = (1 - w) * poles[:, hand] + w * punch_pole
-    if other is not None and me.ch.clinch.any():
+    if opponent is not None and me.ch.clinch.any():
         c = me.ch.clinch[:, None]
-        o_fwd = other[:, J["neck"]] - other[:, J["spine3"]]
-        back = other[:, J["spine3"]] - 0.14 * facing_fwd * -1.0
+        wrap, wrap_poles = _wrap_targets(left, up, opponent)
         for hand in (0, 1):
-            lateral = 1.0 if hand == 0 else -1.0
-            wrap = back + lateral * 0.16 * left + 0.10 * up + 0.5 * o_fwd
-            targets[:, hand] = (1 - c) * targets[:, hand] + c * wrap
-            poles[:, hand] = (1 - c) * poles[:, hand] + c * (lateral * left - 0.5 * up)
+            targets[:, hand] = (1 - c) * targets[:, hand] + c * wrap[:, hand]
+            poles[:, hand] = (1 - c) * poles[:, hand] + c * wrap_poles[:, hand]
+    return targets, poles
+
+
+def _wrap_targets(left: np.ndarray, up: np.ndarray, opponent: _Solve) -> tuple[np.ndarray, np.ndarray]:
+    """Clinch hand targets (T, 2, 3) m and elbow poles (T, 2, 3) [left, right]: an over-under tie-up around the
+    ``opponent``'s torso. My chest's ``left`` and ``up`` (T, 3) unit vectors.
+
+    Each glove rests on the opponent's back just outside the chest capsule (its radius + the glove's), at the
+    capsule's end on that side and turned WRAP_ANGLE from straight behind toward the flank, so the forearm lies
+    along the flank rather than through it. The left arm hooks under (mid back, spine2), the right arm over (upper
+    back, spine3): the side bend lowers the left shoulder, and the two boxers' arms on one side of the pair then
+    stack, one boxer's under-hook below the other's over-hook. (The old targets, 0.14 m behind the opponent's
+    spine3 at +-0.16 m, put the forearms ~10 cm into the flanks.)
+    """
+    joints, glob = opponent.fk()
+    o_fwd, o_left = glob[:, J["spine3"]] @ CANON_FWD, glob[:, J["spine3"]] @ CANON_LEFT
+    glove = JOINT_RADIUS_M[HAND_JOINTS[0]]
+    targets = np.zeros((joints.shape[0], 2, 3))
+    poles = np.zeros_like(targets)
+    for hand, (level, rise) in enumerate(WRAP_LEVELS):
+        lateral = 1.0 if hand == 0 else -1.0
+        k = TORSO_JOINTS.index(J[level])
+        ends = joints[:, J[level], None] + np.einsum("tab,pb->tpa", glob[:, J[level]], opponent.shape.torso_ends[k])
+        side = -lateral  # my left glove goes round the opponent's right side
+        end = ends[:, 0] if side * (opponent.shape.torso_ends[k, 0, 0] - opponent.shape.torso_ends[k, 1, 0]) > 0 \
+            else ends[:, 1]
+        out = -np.cos(WRAP_ANGLE) * o_fwd + np.sin(WRAP_ANGLE) * side * o_left
+        targets[:, hand] = end + (opponent.shape.torso_radii[k] + glove) * out + rise * up
+        poles[:, hand] = lateral * left - 0.5 * up
     return targets, poles
 
 
@@ -354,11 +396,14 @@ def generate_motion(shapes: tuple[BoxerShape, ...], seconds: float, fps: float, 
     base = [s.fk()[0] for s in solves]
     for p, s in enumerate(solves):
         other = base[1 - p] if n == 2 else None
-        targets, poles = _arm_targets(s, base[p], other, [a for a in script.actions if a.person == p], t)
+        targets, poles = _arm_targets(s, base[p], other, [a for a in script.actions if a.person == p], t,
+                                      solves[1 - p] if n == 2 else None)
         _solve_arms(s, targets, poles)
         s.targets, s.poles = targets, poles
     if n == 2:
         _separate_hands(solves, clinch)
+        if clinch.any():
+            _clinch_arms_clear(solves, fps)
     boxers = tuple(_finish(s, [a for a in script.actions if a.person == p], t) for p, s in enumerate(solves))
     return BoutMotion(float(fps), boxers, clinch, script.actions, script)
 
@@ -381,7 +426,7 @@ def _solve_bodies(shapes: tuple[BoxerShape, ...], channels: list[_Channels], dis
     wherever the two boxers' feet would meet outside clinches."""
     n, fps, clinch = len(shapes), layout.fps, layout.clinch
     for _ in range(4):
-        tracks = [_feet(shape, p, n, layout.mid, dist, layout.axis, layout.theta, fps)
+        tracks = [_feet(shape, p, n, layout.mid, dist, layout.axis, layout.theta, fps, channels[p].clinch)
                   for p, shape in enumerate(shapes)]
         if n == 1:
             break
@@ -428,11 +473,13 @@ def _torso_overlap_m(a: _Solve, b: _Solve) -> np.ndarray:
 
 
 def _feet(shape: BoxerShape, p: int, n: int, mid: np.ndarray, dist: np.ndarray, axis: np.ndarray,
-          theta: np.ndarray, fps: float) -> FeetTrack:
+          theta: np.ndarray, fps: float, clinch: np.ndarray) -> FeetTrack:
+    """Boxer p's stepping feet around its stance centre on the pair axis; ``clinch`` (T,) in [0, 1] squares the
+    stance (left as the fighting stance, bit for bit, where the boxer never clinches)."""
     sign = -1.0 if p == 0 else 1.0
     centre = mid + (sign * 0.5 * dist[:, None] * axis if n == 2 else 0.0)
     facing = theta if p == 0 else theta + np.pi
-    feet_xy, feet_yaw = stance_feet(centre, facing, shape.southpaw)
+    feet_xy, feet_yaw = stance_feet(centre, facing, shape.southpaw, clinch if clinch.any() else None)
     return step_feet(feet_xy, feet_yaw, fps, shape.ankle_height_m)
 
 
@@ -464,6 +511,68 @@ def _separate_hands(solves: list[_Solve], clinch: np.ndarray, iterations: int = 
                 moved = True
             _solve_arms(s, s.targets, s.poles)
         if not moved:
+            return
+
+
+def _arm_chain(s: _Solve) -> tuple[np.ndarray, np.ndarray]:
+    """Points along both arms' capsules for clinch contact -> (T, 2, P, 3) m [left, right arm] and (P,) m radii:
+    ``ARM_SAMPLES`` points per capsule (upper arm, forearm, palm, fingers), which carry the capsule's radius."""
+    joints, glob = s.fk()
+    idx = list(ARM_JOINTS)
+    caps = joints[:, idx, None] + np.einsum("tkab,kpb->tkpa", glob[:, idx], s.shape.arm_ends)  # (T, 8, 2, 3)
+    f = np.asarray(ARM_SAMPLES)[None, None, :, None]
+    pts = caps[:, :, :1] + f * (caps[:, :, 1:] - caps[:, :, :1])  # (T, 8, P1, 3)
+    T = joints.shape[0]
+    return pts.reshape(T, 2, -1, 3), np.repeat(s.shape.arm_radii[:4], len(ARM_SAMPLES))
+
+
+def _closest_on_segments(q: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Closest points on segments a-b (T, K, 3) to points q (T, P, 3) -> (T, P, K, 3) m."""
+    ab = (b - a)[:, None]
+    s = np.einsum("tpkc,tpkc->tpk", q[:, :, None] - a[:, None], ab) / np.maximum(np.einsum("tpkc,tpkc->tpk", ab, ab),
+                                                                                  1e-12)
+    return a[:, None] + np.clip(s, 0.0, 1.0)[..., None] * ab
+
+
+def _clinch_arms_clear(solves: list[_Solve], fps: float, iterations: int = 12) -> None:
+    """Move clinched hands' targets out of the opponent: each pass finds, per arm and frame, the arm point
+    (``_arm_chain``) deepest in the opponent's torso capsules or arm segments and shifts that hand's target by the
+    depth along the contact normal (half of it against an arm: both arms move). The accumulated shift is smoothed
+    over CLINCH_ARM_SMOOTH_S so the arms do not jitter, and scaled by the clinch channel (zero outside)."""
+    base = [s.targets.copy() for s in solves]
+    shift = [np.zeros_like(b) for b in base]
+    for _ in range(iterations):
+        chains = [_arm_chain(s) for s in solves]
+        worst = 0.0
+        for p, s in enumerate(solves):
+            o = solves[1 - p]
+            oj, og = o.fk()
+            idx = list(ARM_JOINTS)
+            arm_caps = oj[:, idx, None] + np.einsum("tkab,kpb->tkpa", og[:, idx], o.shape.arm_ends)
+            caps = np.concatenate([_torso_capsules(o), arm_caps], axis=1)  # obstacles: the opponent's capsules
+            seg_a, seg_b = caps[:, :, 0], caps[:, :, 1]
+            rad_o = np.concatenate([o.shape.torso_radii, o.shape.arm_radii])
+            # against an arm both boxers' arms move, half the depth each
+            weight = np.concatenate([np.ones(len(o.shape.torso_radii)), np.full(len(ARM_JOINTS), 0.5)])
+            c = s.ch.clinch
+            for hand in (0, 1):
+                pts, rad = chains[p][0][:, hand], chains[p][1]
+                near = _closest_on_segments(pts, seg_a, seg_b)  # (T, P, K, 3)
+                diff = pts[:, :, None] - near
+                dist = np.linalg.norm(diff, axis=-1)
+                depth = rad[None, :, None] + rad_o[None, None] - dist + ARM_CLEARANCE_M
+                depth = depth * weight
+                flat = depth.reshape(len(pts), -1)
+                k = flat.argmax(axis=1)
+                d = flat[np.arange(len(pts)), k]
+                normal = (diff.reshape(len(pts), -1, 3)[np.arange(len(pts)), k]
+                          / np.maximum(dist.reshape(len(pts), -1)[np.arange(len(pts)), k, None], 1e-9))
+                push = np.where((d > 0) & (c > 0), d, 0.0)
+                worst = max(worst, float(push.max()))
+                shift[p][:, hand] += push[:, None] * normal
+            s.targets = base[p] + c[:, None, None] * _smooth(shift[p], fps, CLINCH_ARM_SMOOTH_S)
+            _solve_arms(s, s.targets, s.poles)
+        if worst < 0.002:
             return
 
 
