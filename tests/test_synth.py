@@ -292,6 +292,25 @@ def test_clinched_torsos_touch_without_passing_into_each_other(body):
         assert pelvis_m.min() < 0.6  # still a clinch: the torsos touch
 
 
+def _all_capsules(body, boxer) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 24, 2, 3) m world end points and (24,) m radii of all the physics humanoid's capsules (feet as capsules)."""
+    ends, radii = person_body(body, boxer.shape.betas).segments()
+    local = kin.matrix_from_rotvec(np.concatenate([boxer.global_orient[:, None], boxer.body_pose], axis=1))
+    joints, glob = kin.forward_kinematics(boxer.shape.rest_joints, local, boxer.transl)
+    return joints[:, :, None] + np.einsum("tjab,jkb->tjka", glob, ends), radii
+
+
+def test_clinched_limbs_stay_out_of_the_opponent(body):
+    # arms, legs and feet too: the old clinch wrapped the forearms through the opponent's flanks and left the
+    # fighting stance's lead feet interleaved (104 / 125 mm deepest, 59 / 34 mm median, seeds 0 / 3)
+    for seed in (0, 3):
+        m = _motion(body, seed, 20.0, 30)
+        (ca, ra), (cb, rb) = (_all_capsules(body, b) for b in m.boxers)
+        depth_mm = interpenetration_depth_mm(ca[m.clinch], ra, cb[m.clinch], rb)
+        assert depth_mm.max() < 60.0
+        assert np.median(depth_mm) < 20.0
+
+
 def test_repertoire_covers_stances_and_clinch(body):
     m = _motion(body, 0, 30.0, 30)
     kinds = {a.kind for a in m.actions}
