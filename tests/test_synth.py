@@ -307,8 +307,8 @@ def test_clinched_limbs_stay_out_of_the_opponent(body):
         m = _motion(body, seed, 20.0, 30)
         (ca, ra), (cb, rb) = (_all_capsules(body, b) for b in m.boxers)
         depth_mm = interpenetration_depth_mm(ca[m.clinch], ra, cb[m.clinch], rb)
-        assert depth_mm.max() < 60.0
-        assert np.median(depth_mm) < 20.0
+        assert depth_mm.max() < 45.0
+        assert np.median(depth_mm) < 15.0
 
 
 def test_repertoire_covers_stances_and_clinch(body):

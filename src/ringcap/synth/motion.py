@@ -534,7 +534,7 @@ def _closest_on_segments(q: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndar
     return a[:, None] + np.clip(s, 0.0, 1.0)[..., None] * ab
 
 
-def _clinch_arms_clear(solves: list[_Solve], fps: float, iterations: int = 12) -> None:
+def _clinch_arms_clear(solves: list[_Solve], fps: float, iterations: int = 24) -> None:
     """Move clinched hands' targets out of the opponent: each pass finds, per arm and frame, the arm point
     (``_arm_chain``) deepest in the opponent's torso capsules or arm segments and shifts that hand's target by the
     depth along the contact normal (half of it against an arm: both arms move). The accumulated shift is smoothed
