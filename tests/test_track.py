@@ -350,3 +350,33 @@ def test_hidden_gaps_are_interpolated_between_detections_where_the_box_lies_behi
     alone = tid == 1
     f, i, b, s = fill_hidden_gaps(frame[alone], tid[alone], box[alone], score[alone], 30, 0.5)
     np.testing.assert_array_equal(f, np.r_[np.arange(10), np.arange(30, 40)])
+
+
+
+def test_a_box_mostly_inside_another_does_not_teach_its_track_the_other_ones_colours(monkeypatch):
+    """Person 1 walks behind person 0 and is still detected while his box lies 90 % inside person 0's: such a box
+    shows both (box_histograms then takes the whole box). When person 1 is then hidden, person 0's box shows the
+    same mix. Had the mix entered person 1's short-term memory, his id would take person 0's box (on a rendered
+    referee bout it did: boxer IDF1 0.71 in one camera)."""
+    import ringcap.track.tracker as tracker_module
+
+    red, blue = np.zeros(19, np.float32), np.zeros(19, np.float32)
+    red[0], blue[11] = 1.0, 1.0
+    mixed = 0.5 * red + 0.5 * blue
+    far, inside = np.array([200.0, 60, 240, 200]), np.array([104.0, 60, 144, 200])
+    box0 = np.array([100.0, 60, 140, 200])
+    phase: dict[str, np.ndarray] = {}
+    monkeypatch.setattr(tracker_module, "box_histograms", lambda frame, boxes: phase["hists"][:len(boxes)])
+    tracker = Tracker(TrackerSettings(), max_tracks=2)
+    image = np.zeros((240, 320, 3), np.uint8)
+    for i in range(10):  # apart
+        phase["hists"] = np.stack([red, blue])
+        ids = tracker.update(i, image, np.stack([box0, far + [-8.0 * i, 0, -8.0 * i, 0]]), np.full(2, 0.9)).ids
+    id0 = int(ids[0])
+    for i in range(10, 20):  # behind, still detected: his box shows both
+        phase["hists"] = np.stack([red, mixed])
+        tracker.update(i, image, np.stack([box0, inside]), np.full(2, 0.9))
+    for i in range(20, 26):  # hidden: person 0's box shows the mix
+        phase["hists"] = mixed[None]
+        ids = tracker.update(i, image, box0[None], np.full(1, 0.9)).ids
+        assert int(ids[0]) == id0, f"frame {i}: person 0's box went to id {ids[0]}"
