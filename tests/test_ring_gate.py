@@ -42,7 +42,7 @@ def _box(camera: Camera, feet: np.ndarray, height_m: float = HEIGHT_M) -> np.nda
 def test_a_box_places_its_person_and_a_cut_box_reads_farther():
     rig = _rig()
     gate = ring_gate(rig, "cam01", RoleSettings(ring_centre_m=(1.0, -2.0, FLOOR_Z_M)), RingGateSettings())
-    assert gate is not None and gate.limit_m == pytest.approx(4.5)
+    assert gate is not None and gate.limit_m == pytest.approx(4.0)
     cam = rig["cam01"]
     for offset, expected in (((0.0, 0.0), 0.0), ((1.5, 1.0), np.hypot(1.5, 1.0)), ((-2.5, -1.0), np.hypot(2.5, 1))):
         feet = np.array([1.0 + offset[0], -2.0 + offset[1], FLOOR_Z_M])

@@ -653,7 +653,7 @@ properties:
               still count as in the ring, m (the height assumption errs by ~10 % of the distance to the camera).
             type: number
             minimum: 0
-            default: 1.0
+            default: 0.5
           window:
             description: A track is judged by the median of its last this many detections, frames.
             type: integer

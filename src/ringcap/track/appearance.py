@@ -12,6 +12,7 @@ import numpy as np
 
 HUE_BINS = 18
 SAT_MIN, VAL_MIN = 90, 40  # of 255: below this a pixel is neutral (skin, floor, ropes)
+MIN_OWN_SHARE = 0.15  # a box with less of its area outside the other boxes is histogrammed whole
 MIN_DISTINCT_MASS = 0.1  # a histogram with less than this left after removing the shared part is kept whole
 
 
@@ -33,7 +34,7 @@ def box_histograms(frame_bgr: np.ndarray, boxes: np.ndarray) -> np.ndarray:
         for j, (a0, b0, a1, b1) in enumerate(ib):
             if j != i:
                 keep[max(b0 - y0, 0):max(b1 - y0, 0), max(a0 - x0, 0):max(a1 - x0, 0)] = False
-        if keep.sum() < 0.15 * keep.size:  # almost fully covered: use the whole box rather than nothing
+        if keep.sum() < MIN_OWN_SHARE * keep.size:  # almost fully covered: use the whole box, not nothing
             keep[:] = True
         px = hsv[keep]
         coloured = (px[:, 1] >= SAT_MIN) & (px[:, 2] >= VAL_MIN)

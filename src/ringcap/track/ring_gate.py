@@ -42,7 +42,7 @@ class RingGateSettings:
 
     enabled: bool = True
     person_height_m: float = 1.7
-    margin_m: float = 1.0
+    margin_m: float = 0.5
     window: int = 15
 
     def __post_init__(self) -> None:

@@ -35,15 +35,16 @@ from scipy.optimize import linear_sum_assignment
 
 from ringcap.errors import ConfigError
 from ringcap.eval.tracking import box_coverage, box_iou
-from ringcap.track.appearance import bhattacharyya, box_histograms, without_shared
+from ringcap.track.appearance import MIN_OWN_SHARE, bhattacharyya, box_histograms, without_shared
 from ringcap.track.kalman import BoxKalman
 
 INFEASIBLE = 1e6
-# A detection whose box lies this much inside another's shows mostly the other person (box_histograms then falls
-# back to the whole box): it does not update the short-term memory. On a synthetic referee bout (seed 4900, cam03,
-# the truth's boxes) a boxer passing behind his opponent took the opponent's colours into his short memory and then
-# the opponent's box: boxer IDF1 0.71.
-MIXED_COVERAGE = 0.5
+# A detection whose box lies this much inside another's is histogrammed whole (box_histograms: too little of it is
+# its own), so it shows mostly the other person: it does not update the short-term memory. On a synthetic referee
+# bout (seed 4900, cam03, the truth's boxes) a boxer passing behind his opponent took the opponent's colours into
+# his short memory and then the opponent's box: boxer IDF1 0.71 (0.99 with this rule; 0.5 and 0.7 here cost the
+# demo's figures).
+MIXED_COVERAGE = 1.0 - MIN_OWN_SHARE
 DUPLICATE_IOU = 0.7  # boxes overlapping this much show the same person
 
 
