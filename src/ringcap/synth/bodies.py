@@ -41,18 +41,19 @@ def _shape(data: BodyModelData, betas: np.ndarray, southpaw: bool = False) -> tu
     joints = rest_joints(data, betas)
     # the sole is the lowest vertex of the feet (the rest pose stands upright)
     ankle_height = float(np.mean(joints[[7, 8], 1]) - verts[:, 1].min())
-    ends, radii = torso_capsules(verts, joints, np.asarray(data.weights))
-    arm_ends, arm_radii = torso_capsules(verts, joints, np.asarray(data.weights), ARM_JOINTS, round_limbs=True)
+    ends, radii = part_capsules(verts, joints, np.asarray(data.weights))
+    arm_ends, arm_radii = part_capsules(verts, joints, np.asarray(data.weights), ARM_JOINTS, round_limbs=True)
     return BoxerShape(betas, joints, ankle_height, southpaw, ends, radii, arm_ends, arm_radii), verts
 
 
-def torso_capsules(verts: np.ndarray, joints: np.ndarray, weights: np.ndarray,
+def part_capsules(verts: np.ndarray, joints: np.ndarray, weights: np.ndarray,
                    which: tuple[int, ...] = TORSO_JOINTS, round_limbs: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """Capsules across the torso for body-to-body proximity: rest vertices (V, 3) m, rest joints (24, 3) m and
-    skinning weights (V, 24) -> end points (K, 2, 3) m relative to each of the K joints ``which`` (default
-    ``TORSO_JOINTS``; canonical frame: Y up, facing +Z) and radii (K,) m. The arms (``ARM_JOINTS``) lie along X in
-    the rest pose too, so the same fit gives their capsules; ``round_limbs`` takes the larger of the up-down and
-    front-back half extents as the radius (a limb is round, a torso deeper than it is thick is not).
+    """Capsules across the torso (or along the arms) for body-to-body proximity: rest vertices (V, 3) m, rest
+    joints (24, 3) m and skinning weights (V, 24) -> end points (K, 2, 3) m relative to each of the K joints
+    ``which`` (default ``TORSO_JOINTS``; canonical frame: Y up, facing +Z) and radii (K,) m. The arms
+    (``ARM_JOINTS``) lie along X in the rest pose too, so the same fit gives their capsules; ``round_limbs`` takes
+    the larger of the up-down and front-back half extents as the radius (a limb is round, a torso deeper than it
+    is thick is not).
 
     A joint's capsule is fitted to the vertices whose largest weight is that joint: its axis runs across the body
     (canonical X) through the middle of their up-down and front-back extents (2nd-98th percentiles), its radius is

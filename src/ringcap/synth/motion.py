@@ -64,7 +64,7 @@ CLINCH_ARM_SMOOTH_S = 0.2
 class BoxerShape:
     """A boxer's body: ``betas`` (S,), ``rest_joints`` (24, 3) m canonical frame, ``ankle_height_m`` above the sole,
     ``southpaw`` stance; ``torso_ends`` (K, 2, 3) m capsule end points relative to the K ``TORSO_JOINTS`` (canonical
-    frame) and their ``torso_radii`` (K,) m (``bodies.torso_capsules``); ``arm_ends`` (8, 2, 3) m / ``arm_radii``
+    frame) and their ``torso_radii`` (K,) m (``bodies.part_capsules``); ``arm_ends`` (8, 2, 3) m / ``arm_radii``
     (8,) m the same for the ``ARM_JOINTS`` (empty: no arm contact in clinches)."""
 
     betas: np.ndarray
