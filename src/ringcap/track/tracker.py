@@ -40,10 +40,11 @@ from ringcap.track.kalman import BoxKalman
 
 INFEASIBLE = 1e6
 # A detection whose box lies this much inside another's is histogrammed whole (box_histograms: too little of it is
-# its own), so it shows mostly the other person: it does not update the short-term memory. On a synthetic referee
-# bout (seed 4900, cam03, the truth's boxes) a boxer passing behind his opponent took the opponent's colours into
-# his short memory and then the opponent's box: boxer IDF1 0.71 (0.99 with this rule; 0.5 and 0.7 here cost the
-# demo's figures).
+# its own), so it shows mostly the other person: it is matched by motion alone and does not update the short-term
+# memory. On a synthetic referee bout (seed 4900, cam03, the truth's boxes) a boxer passing behind his opponent
+# took the opponent's colours into his short memory and then the opponent's box: boxer IDF1 0.71 (0.99 with this
+# rule). Skipping the memory update alone left such boxes failing the appearance gate: single-frame pieces of
+# track at the end of demo01 cam02.
 MIXED_COVERAGE = 1.0 - MIN_OWN_SHARE
 DUPLICATE_IOU = 0.7  # boxes overlapping this much show the same person
 
@@ -135,8 +136,10 @@ class Tracker:
         self.lost: list[_Track] = []  # confirmed, not seen for a while
         self.next_id = 0
 
-    def _cost(self, tracks: list[_Track], predicted: np.ndarray, boxes: np.ndarray, hists: np.ndarray
-              ) -> np.ndarray:
+    def _cost(self, tracks: list[_Track], predicted: np.ndarray, boxes: np.ndarray, hists: np.ndarray,
+              mixed: np.ndarray | None = None) -> np.ndarray:
+        """(T, M) assignment cost of tracks to detections; ``mixed`` (M,) bool: detections whose histogram shows
+        another person (see MIXED_COVERAGE), matched by motion alone (a neutral appearance term, no gate)."""
         iou = box_iou(predicted, boxes)  # (T, M)
         mem = np.stack([t.long_memory if t.has_clean_view else t.short_memory for t in tracks])
         short = np.stack([t.short_memory for t in tracks])
@@ -144,6 +147,8 @@ class Tracker:
         own = without_shared(hists, ref)
         app = np.minimum(bhattacharyya(without_shared(mem, ref), own),
                          bhattacharyya(without_shared(short, ref), own))
+        if mixed is not None:
+            app[:, mixed] = 0.5 * self.s.max_appearance_distance
         cost = self.s.iou_weight * (1 - iou) + self.s.appearance_weight * app
         cost[(iou < self.s.min_iou) | (app > self.s.max_appearance_distance)] = INFEASIBLE
         return cost
@@ -170,7 +175,7 @@ class Tracker:
         predicted = np.stack([t.kalman.predict() for t in self.active]) if self.active else np.zeros((0, 4))
         matched_tracks: set[int] = set()
         if self.active and len(boxes):
-            cost = self._cost(self.active, predicted, boxes, hists)
+            cost = self._cost(self.active, predicted, boxes, hists, ~own)
             cost[[t.track_id < 0 for t in self.active]] += 0.5  # tentative tracks yield to confirmed ones
             rows, cols = linear_sum_assignment(cost)
             for r, c in zip(rows, cols):
