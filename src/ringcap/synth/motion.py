@@ -458,11 +458,17 @@ def _clinch_apart(shapes: tuple[BoxerShape, ...], channels: list[_Channels], sol
     return solves
 
 
+def _world_capsules(s: _Solve, which: tuple[int, ...], ends: np.ndarray) -> np.ndarray:
+    """(T, K, 2, 3) m world end points of capsules whose ``ends`` (K, 2, 3) m sit in the frames of joints
+    ``which`` (K,)."""
+    joints, glob = s.fk()
+    idx = list(which)
+    return joints[:, idx, None] + np.einsum("tkab,kpb->tkpa", glob[:, idx], ends)
+
+
 def _torso_capsules(s: _Solve) -> np.ndarray:
     """(T, K, 2, 3) m world end points of the boxer's ``TORSO_JOINTS`` capsules."""
-    joints, glob = s.fk()
-    idx = list(TORSO_JOINTS)
-    return joints[:, idx, None] + np.einsum("tkab,kpb->tkpa", glob[:, idx], s.shape.torso_ends)
+    return _world_capsules(s, TORSO_JOINTS, s.shape.torso_ends)
 
 
 def _torso_overlap_m(a: _Solve, b: _Solve) -> np.ndarray:
@@ -517,13 +523,10 @@ def _separate_hands(solves: list[_Solve], clinch: np.ndarray, iterations: int = 
 def _arm_chain(s: _Solve) -> tuple[np.ndarray, np.ndarray]:
     """Points along both arms' capsules for clinch contact -> (T, 2, P, 3) m [left, right arm] and (P,) m radii:
     ``ARM_SAMPLES`` points per capsule (upper arm, forearm, palm, fingers), which carry the capsule's radius."""
-    joints, glob = s.fk()
-    idx = list(ARM_JOINTS)
-    caps = joints[:, idx, None] + np.einsum("tkab,kpb->tkpa", glob[:, idx], s.shape.arm_ends)  # (T, 8, 2, 3)
+    caps = _world_capsules(s, ARM_JOINTS, s.shape.arm_ends)  # (T, 8, 2, 3)
     f = np.asarray(ARM_SAMPLES)[None, None, :, None]
     pts = caps[:, :, :1] + f * (caps[:, :, 1:] - caps[:, :, :1])  # (T, 8, P1, 3)
-    T = joints.shape[0]
-    return pts.reshape(T, 2, -1, 3), np.repeat(s.shape.arm_radii[:4], len(ARM_SAMPLES))
+    return pts.reshape(len(caps), 2, -1, 3), np.repeat(s.shape.arm_radii[:4], len(ARM_SAMPLES))
 
 
 def _closest_on_segments(q: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -546,9 +549,7 @@ def _clinch_arms_clear(solves: list[_Solve], fps: float, iterations: int = 24) -
         worst = 0.0
         for p, s in enumerate(solves):
             o = solves[1 - p]
-            oj, og = o.fk()
-            idx = list(ARM_JOINTS)
-            arm_caps = oj[:, idx, None] + np.einsum("tkab,kpb->tkpa", og[:, idx], o.shape.arm_ends)
+            arm_caps = _world_capsules(o, ARM_JOINTS, o.shape.arm_ends)
             caps = np.concatenate([_torso_capsules(o), arm_caps], axis=1)  # obstacles: the opponent's capsules
             seg_a, seg_b = caps[:, :, 0], caps[:, :, 1]
             rad_o = np.concatenate([o.shape.torso_radii, o.shape.arm_radii])

@@ -9,8 +9,10 @@ A box fixes where its person stands once his height is assumed: the rays through
 with a vertical segment of ``person_height_m`` between them (least squares, ``s b + h up = r t``), give his feet.
 Height, not a floor, because no floor is known before the 3D stages, and people outside the ropes stand below the
 canvas or are cut off by the platform: a cut box is short, so it reads farther from the camera, never nearer.
-On a synthetic referee bout (seed 4900, the truth's boxes): the boxers and the referee read 0.2-3.3 m from the
-ring's centre (5-95th percentile), the people outside 7.3 m or more.
+On three synthetic referee bouts (seeds 4900-4902, the truth's boxes, 12 cameras): the boxers and the referee read
+at most 3.3 m from the ring's centre (99th percentile per camera), the people outside at least 4.7 m (5th
+percentile per person). A detector that draws a box past what is visible (a spectator's legs behind the platform)
+or a spectator standing at the apron reads nearer: which floor a box stands on is not tested here.
 
 Up is the cameras' mean image up (:func:`ringcap.associate.tracking.rig_up`: capture cameras stand upright); the
 centre is the roles' ring centre (:func:`ringcap.triangulate.ring.ring_centre`). Lengths m.
