@@ -376,8 +376,12 @@ def test_track_bout_a_few_frames(body, bout):
     assert roles["per_role"]["referee"]["persons"] == 1
     assert roles["per_person"]["1"]["accel_error_mm_s2"] == pytest.approx(3000.0)
     assert "per_role" not in accel
-    for key in ("jitter_mm_s3", "kinematic_jitter_mm_s3"):
+    for key in ("jitter_mm_s3", "kinematic_jitter_mm_s3", "cop_overhang_mm_median",
+                "kinematic_cop_overhang_mm_median", "residual_torque_nm_median"):
         assert np.isfinite(metrics[key]) and np.isfinite(metrics["per_person"]["1"][key])
+    # the overall median lies between the persons' (it pools their frames)
+    per = [metrics["per_person"][p]["kinematic_cop_overhang_mm_median"] for p in ("0", "1")]
+    assert min(per) - 1e-9 <= metrics["kinematic_cop_overhang_mm_median"] <= max(per) + 1e-9
 
 
 def test_jitter_is_the_mean_jerk_of_the_present_frames():
