@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ringcap.body import BodyModelData, rest_joints, rest_vertices
+from ringcap.physics.humanoid import person_body
 from ringcap.synth.motion import ARM_JOINTS, TORSO_JOINTS, BoxerShape
 from ringcap.synth.scene import SKIN_TONES, BoxerLook, Outfit
 
@@ -43,7 +44,8 @@ def _shape(data: BodyModelData, betas: np.ndarray, southpaw: bool = False) -> tu
     ankle_height = float(np.mean(joints[[7, 8], 1]) - verts[:, 1].min())
     ends, radii = part_capsules(verts, joints, np.asarray(data.weights))
     arm_ends, arm_radii = part_capsules(verts, joints, np.asarray(data.weights), ARM_JOINTS, round_limbs=True)
-    return BoxerShape(betas, joints, ankle_height, southpaw, ends, radii, arm_ends, arm_radii), verts
+    return (BoxerShape(betas, joints, ankle_height, southpaw, ends, radii, arm_ends, arm_radii,
+                       humanoid=person_body(data, betas)), verts)
 
 
 def part_capsules(verts: np.ndarray, joints: np.ndarray, weights: np.ndarray,

@@ -14,6 +14,9 @@ import numpy as np
 
 from ringcap.errors import ConfigError
 from ringcap.eval.physics import interpenetration_depth_mm
+from ringcap.physics.humanoid import PersonBody, build_humanoids
+from ringcap.physics.reference import SmplSequence, person_qpos
+from ringcap.synth import balance
 from ringcap.synth import kinematics as kin
 from ringcap.synth.director import CLINCH_DISTANCE_M, Script, pair_distance, circling_rate, write_script
 from ringcap.synth.footwork import CLINCH_STAGGER_M, FeetTrack, pair_layout, stance_feet, step_feet
@@ -65,7 +68,8 @@ class BoxerShape:
     """A boxer's body: ``betas`` (S,), ``rest_joints`` (24, 3) m canonical frame, ``ankle_height_m`` above the sole,
     ``southpaw`` stance; ``torso_ends`` (K, 2, 3) m capsule end points relative to the K ``TORSO_JOINTS`` (canonical
     frame) and their ``torso_radii`` (K,) m (``bodies.part_capsules``); ``arm_ends`` (8, 2, 3) m / ``arm_radii``
-    (8,) m the same for the ``ARM_JOINTS`` (empty: no arm contact in clinches)."""
+    (8,) m the same for the ``ARM_JOINTS`` (empty: no arm contact in clinches); ``humanoid`` the physics stage's
+    capsule body of these betas, on which the weight shift (:mod:`ringcap.synth.balance`) balances him."""
 
     betas: np.ndarray
     rest_joints: np.ndarray
@@ -75,6 +79,7 @@ class BoxerShape:
     torso_radii: np.ndarray
     arm_ends: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 3)))
     arm_radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    humanoid: PersonBody | None = None  # the physics body of this shape, for the weight shift (None: none)
 
 
 @dataclass(frozen=True)
@@ -182,7 +187,9 @@ class _Solve:
 
 
 def _body_and_legs(shape: BoxerShape, facing: np.ndarray, feet: FeetTrack, ch: _Channels, fps: float,
-                   mirror: float) -> _Solve:
+                   mirror: float, balance: np.ndarray | None = None) -> _Solve:
+    """Pelvis, spine, head and legs over the feet; ``balance`` (T, 2) m moves the pelvis horizontally (the weight
+    shift that keeps the centre of pressure under the feet, :mod:`ringcap.synth.balance`)."""
     rest = shape.rest_joints
     T = facing.shape[0]
     pelvis_yaw = facing - mirror * PELVIS_BLADE * (1 - ch.clinch) + 0.35 * ch.twist
@@ -194,6 +201,8 @@ def _body_and_legs(shape: BoxerShape, facing: np.ndarray, feet: FeetTrack, ch: _
     if ch.clinch.any():  # the feet's clinch stagger (footwork.CLINCH_STAGGER_M) leaves the body square to the opponent
         lateral = np.stack([-np.sin(facing), np.cos(facing)], axis=-1)
         pelvis[:, :2] -= CLINCH_STAGGER_M * _smooth(ch.clinch, fps, PELVIS_SMOOTHING_S)[:, None] * lateral
+    if balance is not None:
+        pelvis[:, :2] += balance
     # height: the highest pelvis that keeps both ankles within LEG_REACH of the straight leg
     legs = ((J["left_hip"], J["left_knee"], J["left_ankle"]), (J["right_hip"], J["right_knee"], J["right_ankle"]))
     z_bound = np.full(T, np.inf)
@@ -390,9 +399,51 @@ def generate_motion(shapes: tuple[BoxerShape, ...], seconds: float, fps: float, 
     channels = [_channels(t, [a for a in script.actions if a.person == p], -1.0 if s.southpaw else 1.0)
                 for p, s in enumerate(shapes)]
     layout = _Layout(mid, axis, theta, clinch, fps)
-    solves = _solve_bodies(shapes, channels, dist, layout)
+    solves = _balanced_poses(shapes, channels, dist, layout, t, script)
+    boxers = tuple(_finish(s, [a for a in script.actions if a.person == p], t) for p, s in enumerate(solves))
+    return BoutMotion(float(fps), boxers, clinch, script.actions, script)
+
+
+def _balanced_poses(shapes: tuple[BoxerShape, ...], channels: list[_Channels], dist: np.ndarray, layout: _Layout,
+                    t: np.ndarray, script: Script) -> list[_Solve]:
+    """:func:`_solve_poses` with each boxer's weight shift (:mod:`ringcap.synth.balance`): the pelvis moved so his
+    centre of pressure stays under his feet. In a clinch the boxers lean on each other, so those frames ask for no
+    shift. Shapes without a ``humanoid`` are solved unshifted."""
+    solves = _solve_poses(shapes, channels, dist, layout, t, script)
+    if any(shape.humanoid is None for shape in shapes):
+        return solves
+    models = [build_humanoids([shape.humanoid]) for shape in shapes]  # type: ignore[list-item]
+    # a clinch and its break (they push off each other) are held up by the opponent: no shift there, faded in
+    # and out over balance.CLINCH_FADE_S so the pelvis does not jump
+    after = int(round(balance.BREAK_S * layout.fps))
+    held = np.convolve(layout.clinch.astype(float), np.ones(after + 1), mode="full")[:len(t)] > 0
+    free = _smooth((~held).astype(float), layout.fps, balance.CLINCH_FADE_S)[:, None] if held.any() else 1.0
+    shifts = [np.zeros((len(t), 2)) for _ in shapes]
+    for _ in range(balance.PASSES):
+        for p, s in enumerate(solves):
+            excess, height = balance.pressure_excess(models[p], _humanoid_qpos(s), layout.fps)
+            excess[held] = 0.0
+            shifts[p] = shifts[p] + free * balance.weight_shift(excess, height, layout.fps)
+        solves = _solve_poses(shapes, channels, dist, layout, t, script, shifts)
+    return solves
+
+
+def _humanoid_qpos(s: _Solve) -> np.ndarray:
+    """A solve's pose as the physics humanoid's (T, 70) qpos (world = floor frame, z up)."""
+    rotvec = kin.rotvec_from_matrix(kin.global_to_local(s.glob))
+    seq = SmplSequence(np.arange(len(rotvec)), np.arange(1), s.shape.betas[None], rotvec[None, :, 0],
+                       rotvec[None, :, 1:], (s.pelvis - s.shape.rest_joints[0])[None])
+    return person_qpos(seq, 0, s.shape.humanoid)  # type: ignore[arg-type]
+
+
+def _solve_poses(shapes: tuple[BoxerShape, ...], channels: list[_Channels], dist: np.ndarray, layout: _Layout,
+                 t: np.ndarray, script: Script, balance: list[np.ndarray] | None = None) -> list[_Solve]:
+    """Every boxer's whole pose over the bout: bodies and legs (clinches widened until the torsos touch), then the
+    arms to their targets, hands kept apart; ``balance``: each boxer's (T, 2) m pelvis shift."""
+    n, clinch = len(shapes), layout.clinch
+    solves = _solve_bodies(shapes, channels, dist, layout, balance)
     if n == 2 and clinch.any():
-        solves = _clinch_apart(shapes, channels, solves, layout, t, script)
+        solves = _clinch_apart(shapes, channels, solves, layout, t, script, balance)
     base = [s.fk()[0] for s in solves]
     for p, s in enumerate(solves):
         other = base[1 - p] if n == 2 else None
@@ -403,9 +454,8 @@ def generate_motion(shapes: tuple[BoxerShape, ...], seconds: float, fps: float, 
     if n == 2:
         _separate_hands(solves, clinch)
         if clinch.any():
-            _clinch_arms_clear(solves, fps)
-    boxers = tuple(_finish(s, [a for a in script.actions if a.person == p], t) for p, s in enumerate(solves))
-    return BoutMotion(float(fps), boxers, clinch, script.actions, script)
+            _clinch_arms_clear(solves, layout.fps)
+    return solves
 
 
 @dataclass(frozen=True)
@@ -420,8 +470,8 @@ class _Layout:
     fps: float
 
 
-def _solve_bodies(shapes: tuple[BoxerShape, ...], channels: list[_Channels], dist: np.ndarray, layout: _Layout
-                  ) -> list[_Solve]:
+def _solve_bodies(shapes: tuple[BoxerShape, ...], channels: list[_Channels], dist: np.ndarray, layout: _Layout,
+                  balance: list[np.ndarray] | None = None) -> list[_Solve]:
     """Feet, root, spine, head and legs of each boxer at stance-centre distance ``dist`` (T,) m; the distance grows
     wherever the two boxers' feet would meet outside clinches."""
     n, fps, clinch = len(shapes), layout.fps, layout.clinch
@@ -439,12 +489,14 @@ def _solve_bodies(shapes: tuple[BoxerShape, ...], channels: list[_Channels], dis
     for p, shape in enumerate(shapes):
         facing = layout.theta if p == 0 else layout.theta + np.pi
         mirror = -1.0 if shape.southpaw else 1.0
-        solves.append(_body_and_legs(shape, facing, tracks[p], channels[p], fps, mirror))
+        solves.append(_body_and_legs(shape, facing, tracks[p], channels[p], fps, mirror,
+                                     None if balance is None else balance[p]))
     return solves
 
 
 def _clinch_apart(shapes: tuple[BoxerShape, ...], channels: list[_Channels], solves: list[_Solve], layout: _Layout,
-                  t: np.ndarray, script: Script, passes: int = 4) -> list[_Solve]:
+                  t: np.ndarray, script: Script, balance: list[np.ndarray] | None = None, passes: int = 4
+                  ) -> list[_Solve]:
     """Widen the clinch distance (one for the pair: their chests' depth sets it) until the two torsos' capsules
     touch (``CLINCH_CONTACT_M``) instead of passing into each other; the solves at the widened distance. Only the
     clinch segments' distance changes, so a bout without clinches keeps its motion bit for bit."""
@@ -454,7 +506,7 @@ def _clinch_apart(shapes: tuple[BoxerShape, ...], channels: list[_Channels], sol
         if excess < 0.002:
             break
         clinch_m += excess  # the chests face each other along the pair axis: a metre apart is a metre less overlap
-        solves = _solve_bodies(shapes, channels, pair_distance(t, script.segments, clinch_m)[0], layout)
+        solves = _solve_bodies(shapes, channels, pair_distance(t, script.segments, clinch_m)[0], layout, balance)
     return solves
 
 
