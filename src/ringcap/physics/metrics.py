@@ -119,7 +119,7 @@ def unsupported_overhang_mm(model: HumanoidModel, qpos: np.ndarray, fps: float) 
     for k in range(len(qpos)):
         weight = float(model.model.body_subtreemass[model.index[k].body[0]]) * -GRAVITY[2]
         out[k] = unsupported_series(model, k, qpos[k], fps)[:, 1] / weight * 1000.0
-    return out
+    return np.round(out, 3)  # below a micrometre is the least squares' rounding (it printed as 2e-13 mm)
 
 
 def _median_of(values: np.ndarray) -> float | None:
