@@ -24,16 +24,21 @@ from ringcap.triangulate.table import joints3d_from_table
 FPS = 30.0
 
 
+# an 8 s bout whose referee steps between the boxers at the break (see test_synth_referee.CLINCH_SEEDS: seed 3,
+# this test's until the boxers shifted their weight, now ends beside them)
+CLINCH_SEED = 18
+
+
 @pytest.fixture(scope="module")
 def ring():
-    """COCO17 joints (T, 6, 17, 3) m of an 8 s bout with a clinch (seed 3): boxers 0-1, referee 2, outside 3-5."""
+    """COCO17 joints (T, 6, 17, 3) m of an 8 s bout with a clinch (seed 18): boxers 0-1, referee 2, outside 3-5."""
     body = load_body_model()
-    shapes, _ = make_boxers(body, 2, np.random.default_rng(3))
-    motion = generate_motion(shapes, 8.0, FPS, 3)
-    rng = np.random.default_rng([3, 20])  # the referee of test_synth_referee's seed 3
+    shapes, _ = make_boxers(body, 2, np.random.default_rng(CLINCH_SEED))
+    motion = generate_motion(shapes, 8.0, FPS, CLINCH_SEED)
+    rng = np.random.default_rng([CLINCH_SEED, 20])  # the referee of test_synth_referee's seed 18
     (ref_shape,), _ = make_people(body, ("referee",), rng)
     referee = referee_motion(ref_shape, motion.boxers, motion.clinch, FPS, rng, RING_HALF_M)
-    rng = np.random.default_rng([3, 21])
+    rng = np.random.default_rng([CLINCH_SEED, 21])
     crowd_shapes, _ = make_people(body, ("other",) * 3, rng)
     crowd = outside_motion(tuple(crowd_shapes), motion.n_frames, FPS, rng, RING_HALF_M, HALL_FLOOR_Z_M)
     people = (*motion.boxers, referee, *crowd)
@@ -219,7 +224,7 @@ def test_the_referee_between_the_boxers_at_the_break_and_an_id_handed_over_there
     roles = ("boxer", "boxer", "referee")
     (event,) = between_events(in_ring, roles)
     assert event.person == 2 and event.boxers == (0, 1)
-    assert 175 <= event.first <= event.last <= 200  # seed 3's clinch breaks at frames 177-200
+    assert 165 <= event.first <= event.last <= 190  # seed 18's clinch (frames 68-168) breaks at 168-182
     assert not event.swap_likely
     # the boxers' ids exchanged from the middle of the break on: each ends where the other was
     swapped = in_ring.copy()
