@@ -4,13 +4,12 @@ on a humanoid that stands, tips over its toes, and is simulated by MuJoCo itself
 import mujoco
 import numpy as np
 import pytest
-from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
 from ringcap.body import load_body_model
 from ringcap.physics import build_humanoids, person_body
-from ringcap.physics.feasibility import (GRAVITY, box_corners, contact_points, motion_wrench, unsupported_series,
-                                         unsupported_wrench)
+from ringcap.physics.feasibility import (GRAVITY, box_corners, contact_points, motion_wrench, nearest_in_hull,
+                                         unsupported_series, unsupported_wrench)
 from ringcap.physics.humanoid import EULER_ORDER, HumanoidSettings
 
 MASS, G = 80.0, 9.81
@@ -67,9 +66,8 @@ def standing():
     return model, qpos
 
 
-def _tipped(qpos: np.ndarray, model, degrees: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The standing pose rotated rigidly about its toes' front edge by ``degrees`` -> qpos, the (2,) horizontal
-    direction it tips to, the (3,) m toe corner on the floor it pivots on."""
+def _tipped(qpos: np.ndarray, model, degrees: float) -> np.ndarray:
+    """The standing pose rotated rigidly about its toes' front edge by ``degrees``."""
     _, com, corners = motion_wrench(model, 0, qpos[None], 30.0)
     low = corners[0].reshape(-1, 3)
     # the toes lie where the feet reach farthest from the centre of mass
@@ -82,19 +80,13 @@ def _tipped(qpos: np.ndarray, model, degrees: float) -> tuple[np.ndarray, np.nda
     out = qpos.copy()
     out[:3] = edge + turn.apply(qpos[:3] - edge)
     out[3:7] = (turn * Rotation.from_quat(qpos[3:7], scalar_first=True)).as_quat(scalar_first=True)
-    return out, axis_dir, edge
+    return out
 
 
 def _distance_outside(point: np.ndarray, support: np.ndarray) -> float:
-    """(2,) m from the convex hull of the (N, 2) m support points (0 inside)."""
-    hull = support[ConvexHull(support).vertices] if len(support) >= 3 else support
-    cross = lambda u, v: u[0] * v[1] - u[1] * v[0]  # noqa: E731
-    if len(hull) >= 3 and all(cross(b - a, point - a) >= 0 for a, b in zip(hull, np.roll(hull, -1, axis=0))):
-        return 0.0
-    def to_edge(a, b):
-        u = np.clip((point - a) @ (b - a) / max((b - a) @ (b - a), 1e-12), 0.0, 1.0)
-        return float(np.linalg.norm(point - a - u * (b - a)))
-    return min(to_edge(a, b) for a, b in zip(hull, np.roll(hull, -1, axis=0)))
+    """(2,) m from the convex hull of the (N, 2) m support points (0 inside; the hull projection is tested in
+    test_synth_balance)."""
+    return float(np.linalg.norm(point - nearest_in_hull(point, support)))
 
 
 def test_a_standing_humanoid_is_feasible_and_one_tipped_over_its_toes_is_not(standing):
@@ -102,7 +94,7 @@ def test_a_standing_humanoid_is_feasible_and_one_tipped_over_its_toes_is_not(sta
     still = unsupported_series(model, 0, np.repeat(qpos[None], 5, axis=0), 30.0)
     weight = model.model.body_subtreemass[model.index[0].body[0]] * G
     assert np.all(still[:, 0] < 0.5) and np.all(still[:, 1] < 1e-3 * weight)  # < 1 mm of overhang
-    tipped, _, _ = _tipped(qpos, model, 25.0)
+    tipped = _tipped(qpos, model, 25.0)
     _, com, corners = motion_wrench(model, 0, tipped[None], 30.0)
     overhang = _distance_outside(com[0, :2], contact_points(corners[0])[:, :2])
     assert overhang > 0.05  # the centre of mass is well past the toes

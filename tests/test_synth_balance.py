@@ -8,9 +8,9 @@ import pytest
 
 from ringcap.body import load_body_model
 from ringcap.physics import SmplSequence, build_humanoids
-from ringcap.physics.metrics import unsupported_overhang_mm
+from ringcap.physics.feasibility import centre_of_pressure, cop_overhang_mm, nearest_in_hull
 from ringcap.physics.reference import person_qpos
-from ringcap.synth.balance import SHIFT_PENALTY, centre_of_pressure, nearest_in_hull, weight_shift
+from ringcap.synth.balance import SHIFT_PENALTY, weight_shift
 from ringcap.synth.bodies import make_boxers
 from ringcap.synth.motion import generate_motion
 
@@ -68,7 +68,7 @@ def _overhang_mm(shapes, motion) -> np.ndarray:
         seq = SmplSequence(np.arange(motion.n_frames), np.arange(1), shape.betas[None], boxer.global_orient[None],
                            boxer.body_pose[None], boxer.transl[None])
         model = build_humanoids([shape.humanoid])
-        out.append(np.median(unsupported_overhang_mm(model, person_qpos(seq, 0, shape.humanoid)[None], 30.0)))
+        out.append(np.median(cop_overhang_mm(model, person_qpos(seq, 0, shape.humanoid)[None], 30.0)))
     return np.array(out)
 
 

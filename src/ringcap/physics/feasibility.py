@@ -21,6 +21,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 from scipy.optimize import nnls
+from scipy.spatial import ConvexHull, QhullError
 
 from ringcap.physics.floor import smooth_qpos
 from ringcap.physics.humanoid import HumanoidModel
@@ -64,12 +65,50 @@ def unsupported_wrench(wrench: np.ndarray, com: np.ndarray, contacts: np.ndarray
     wrench = np.asarray(wrench, dtype=np.float64)
     if len(contacts) == 0:
         return wrench.copy()
-    edges = _pyramid(mu)
-    columns = [np.concatenate([e, np.cross(p - com, e)]) for p in contacts for e in edges]
-    basis = np.array(columns).T  # (6, 4N): each pyramid edge's wrench about the COM per newton along it
+    edges = _pyramid(mu)  # (4, 3)
+    moments = np.cross((np.asarray(contacts) - com)[:, None, :], edges[None])  # (N, 4, 3) about the COM per newton
+    # (6, 4N): each pyramid edge's wrench per newton along it
+    basis = np.concatenate([np.broadcast_to(edges, moments.shape), moments], axis=-1).reshape(-1, 6).T
     scale = np.array([FORCE_WEIGHT] * 3 + [1.0] * 3)
     magnitudes, _ = nnls(basis * scale[:, None], wrench * scale)
     return wrench - basis @ magnitudes
+
+
+def centre_of_pressure(wrench: np.ndarray, com: np.ndarray) -> np.ndarray:
+    """Where on the floor (z = 0) the floor's whole force must act to give a body its wrench: (T, 6) [force N,
+    moment about the COM N m] and (T, 3) m COM -> (T, 2) m (NaN where the vertical force is not positive)."""
+    force, moment = wrench[:, :3], wrench[:, 3:]
+    fz = np.where(force[:, 2] > 0.0, force[:, 2], np.nan)
+    rz = -com[:, 2]
+    rx = (rz * force[:, 0] - moment[:, 1]) / fz
+    ry = (moment[:, 0] + rz * force[:, 1]) / fz
+    return com[:, :2] + np.stack([rx, ry], axis=-1)
+
+
+def nearest_in_hull(point: np.ndarray, support: np.ndarray) -> np.ndarray:
+    """The point of the convex hull of ``support`` (N, 2) m nearest to ``point`` (2,) m (itself when inside)."""
+    try:
+        hull = support[ConvexHull(support).vertices]  # counter-clockwise
+    except (QhullError, ValueError):  # fewer than three points, or all on one line: the segment they span
+        axis = support[np.argmax(np.linalg.norm(support - support[0], axis=1))] - support[0]
+        hull = support[[np.argmin(support @ axis), np.argmax(support @ axis)]] if axis @ axis > 0 else support[:1]
+    edges = list(zip(hull, np.roll(hull, -1, axis=0)))
+    if len(hull) >= 3 and all((b[0] - a[0]) * (point[1] - a[1]) - (b[1] - a[1]) * (point[0] - a[0]) >= 0.0
+                              for a, b in edges):
+        return point.copy()
+    best, best_d = hull[0], np.inf
+    for a, b in edges:
+        ab = b - a
+        u = float(np.clip(((point - a) @ ab) / (ab @ ab), 0.0, 1.0)) if ab @ ab > 0 else 0.0
+        q = a + u * ab
+        if (d := float(np.linalg.norm(point - q))) < best_d:
+            best, best_d = q, d
+    return best
+
+
+def body_weight_n(model: HumanoidModel, k: int) -> float:
+    """Person k's weight, N (his tree's mass times g)."""
+    return float(model.model.body_subtreemass[model.index[k].body[0]]) * -GRAVITY[2]
 
 
 def motion_wrench(model: HumanoidModel, k: int, qpos: np.ndarray, fps: float
@@ -107,16 +146,30 @@ def motion_wrench(model: HumanoidModel, k: int, qpos: np.ndarray, fps: float
     return np.concatenate([mass * (accel - GRAVITY), torque], axis=1), com, corners
 
 
+def smoothed_wrench(model: HumanoidModel, k: int, qpos: np.ndarray, fps: float, smoothing_s: float = SMOOTHING_S
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`motion_wrench` of ``qpos`` (T, 70) low-passed over ``smoothing_s`` first (:data:`SMOOTHING_S`)."""
+    return motion_wrench(model, k, smooth_qpos(np.asarray(qpos, np.float64), smoothing_s * fps), fps)
+
+
 def unsupported_series(model: HumanoidModel, k: int, qpos: np.ndarray, fps: float, floor_z_m: float = 0.0,
                        mu: float | None = None, smoothing_s: float = SMOOTHING_S) -> np.ndarray:
     """Per frame of person k's motion ``qpos`` (T, 70) (floor frame, ``fps`` Hz), low-passed over ``smoothing_s``:
     the unsupported force as a percentage of body weight and the unsupported moment about the COM in N m ->
     (T, 2). ``mu``: the friction coefficient (None: the humanoids' own)."""
-    wrench, com, corners = motion_wrench(model, k, smooth_qpos(np.asarray(qpos, np.float64), smoothing_s * fps), fps)
+    wrench, com, corners = smoothed_wrench(model, k, qpos, fps, smoothing_s)
     friction = float(model.settings.friction) if mu is None else float(mu)
-    weight = float(model.model.body_subtreemass[model.index[k].body[0]]) * -GRAVITY[2]
+    weight = body_weight_n(model, k)
     out = np.zeros((len(qpos), 2))
     for t in range(len(qpos)):
         left = unsupported_wrench(wrench[t], com[t], contact_points(corners[t], floor_z_m), friction)
         out[t] = np.linalg.norm(left[:3]) / weight * 100.0, np.linalg.norm(left[3:])
     return out
+
+
+def cop_overhang_mm(model: HumanoidModel, qpos: np.ndarray, fps: float) -> np.ndarray:
+    """Each person's motion (K, T, 70) (floor frame) -> (K, T) mm: his unsupported moment over his weight, how far
+    outside his feet the centre of pressure would have to lie."""
+    out = np.stack([unsupported_series(model, k, qpos[k], fps)[:, 1] / body_weight_n(model, k) * 1000.0
+                    for k in range(len(qpos))])
+    return np.round(out, 3)  # below a micrometre is the least squares' rounding (it printed as 2e-13 mm)

@@ -14,7 +14,7 @@ import numpy as np
 from ringcap.eval import (accel_error_mm_s2, floor_penetration_mm, foot_skating_mm, interpenetration_depth_mm, mpjpe_mm,
                           person_mapping)
 from ringcap.io.ground_truth import ROLE_BOXER
-from ringcap.physics.feasibility import GRAVITY, unsupported_series
+from ringcap.physics.feasibility import cop_overhang_mm
 from ringcap.physics.frame import result_in_frame, sequence_in_frame
 from ringcap.physics.humanoid import HumanoidModel
 from ringcap.physics.kinematics import forward_bodies
@@ -111,17 +111,6 @@ def _nanmax(values: np.ndarray) -> float:
     return float(finite.max()) if finite.size else 0.0
 
 
-def unsupported_overhang_mm(model: HumanoidModel, qpos: np.ndarray, fps: float) -> np.ndarray:
-    """Each person's motion (K, T, 70) (floor frame) -> (K, T) mm: the moment about his centre of mass no floor
-    contact can supply (:mod:`ringcap.physics.feasibility`), over his weight: how far outside his feet the centre
-    of pressure would have to lie."""
-    out = np.zeros(qpos.shape[:2])
-    for k in range(len(qpos)):
-        weight = float(model.model.body_subtreemass[model.index[k].body[0]]) * -GRAVITY[2]
-        out[k] = unsupported_series(model, k, qpos[k], fps)[:, 1] / weight * 1000.0
-    return np.round(out, 3)  # below a micrometre is the least squares' rounding (it printed as 2e-13 mm)
-
-
 def _median_of(values: np.ndarray) -> float | None:
     finite = np.asarray(values, np.float64)
     finite = finite[np.isfinite(finite)]
@@ -131,7 +120,7 @@ def _median_of(values: np.ndarray) -> float | None:
 def _figures(result: PhysicsResult, kin_joints: np.ndarray, kin_caps: np.ndarray, present: np.ndarray,
              persons: list[int], overhang: dict[str, np.ndarray]) -> dict[str, Any]:
     """Tracking and plausibility figures of the persons ``persons`` over their present frames (floor frame);
-    ``overhang``: (K, T) mm of :func:`unsupported_overhang_mm` for the simulation ("") and the fit
+    ``overhang``: (K, T) mm of :func:`ringcap.physics.feasibility.cop_overhang_mm` for the simulation ("") and the fit
     ("kinematic_")."""
     sel = lambda a: _masked(a[persons], present[persons])  # noqa: E731
     joints, caps, kin_j, kin_c = sel(result.joints), sel(result.capsules), sel(kin_joints), sel(kin_caps)
@@ -181,15 +170,15 @@ def physics_metrics(result: PhysicsResult, model: HumanoidModel, fit: SmplSequen
     ``per_person``, and where the truth has more than boxers ``per_role`` holds each role's. Floor, skate and
     contact figures are measured in the floor frame of the simulation (``result.world_to_floor``; floor z = 0),
     distances between joints are frame-free. Dynamic feasibility: ``kinematic_cop_overhang_mm_median`` (the fit)
-    and ``cop_overhang_mm_median`` (the simulation), :func:`unsupported_overhang_mm` at the median frame."""
+    and ``cop_overhang_mm_median`` (the simulation), ``feasibility.cop_overhang_mm`` at the median frame."""
     w2f = result.world_to_floor if result.world_to_floor is not None else np.eye(4)
     pelvis = np.stack([p.rest_joints[0] for p in model.persons])
     floor_result = result_in_frame(result, w2f)
     floor_fit = sequence_in_frame(fit, w2f, pelvis)
     kin_joints, kin_caps = kinematic_bodies(model, floor_fit)
     kin_qpos = np.stack([person_qpos(floor_fit, k, body) for k, body in enumerate(model.persons)])
-    overhang = {"": unsupported_overhang_mm(model, floor_result.qpos, result.fps),
-                "kinematic_": unsupported_overhang_mm(model, kin_qpos, result.fps)}
+    overhang = {"": cop_overhang_mm(model, floor_result.qpos, result.fps),
+                "kinematic_": cop_overhang_mm(model, kin_qpos, result.fps)}
     present = fit.present
     K = result.lost.shape[0]
     out: dict[str, Any] = {"frames": int(result.lost.shape[1]), "persons": int(K),

@@ -19,59 +19,24 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spl
-from scipy.spatial import ConvexHull, QhullError
 
-from ringcap.physics.feasibility import GRAVITY, contact_points, motion_wrench
-from ringcap.physics.floor import smooth_qpos
+from ringcap.physics.feasibility import (GRAVITY, body_weight_n, centre_of_pressure, contact_points, nearest_in_hull,
+                                         smoothed_wrench)
 from ringcap.physics.humanoid import HumanoidModel
 
 PASSES = 3  # demo01 (seed 1, 8 s): median overhang 151 / 120 mm -> 54 / 28 -> 21 / 2 -> 5 / 0 mm
 SHIFT_PENALTY = 0.05  # on |d|^2 against the squared centre-of-pressure error (m^2): keeps the shift bounded
 ACCEL_PENALTY = 0.002  # on |d''|^2, s^4: a smooth shift, no jerk of the pelvis
 MIN_LOAD_FRAC = 0.2  # below this fraction of body weight on the floor (a hop) the centre of pressure is not defined
-SMOOTHING_S = 1.0 / 30.0  # low-pass before the derivatives (ringcap.physics.feasibility.SMOOTHING_S)
 BREAK_S = 1.0  # after a clinch the boxers push off each other this long: held up by the opponent, not balanced
 CLINCH_FADE_S = 0.3  # the shift fades out into a clinch and back in after its break over about this long
-
-
-def centre_of_pressure(wrench: np.ndarray, com: np.ndarray) -> np.ndarray:
-    """Where on the floor (z = 0) the floor's whole force must act to give a body its wrench: (T, 6) [force N,
-    moment about the COM N m] and (T, 3) m COM -> (T, 2) m (NaN where the vertical force is not positive)."""
-    force, moment = wrench[:, :3], wrench[:, 3:]
-    fz = np.where(force[:, 2] > 0.0, force[:, 2], np.nan)
-    rz = -com[:, 2]
-    rx = (rz * force[:, 0] - moment[:, 1]) / fz
-    ry = (moment[:, 0] + rz * force[:, 1]) / fz
-    return com[:, :2] + np.stack([rx, ry], axis=-1)
-
-
-def nearest_in_hull(point: np.ndarray, support: np.ndarray) -> np.ndarray:
-    """The point of the convex hull of ``support`` (N, 2) m nearest to ``point`` (2,) m (itself when inside)."""
-    try:
-        hull = support[ConvexHull(support).vertices]  # counter-clockwise
-    except (QhullError, ValueError):  # fewer than three points, or all on one line: the segment they span
-        axis = support[np.argmax(np.linalg.norm(support - support[0], axis=1))] - support[0]
-        ends = support[[np.argmin(support @ axis), np.argmax(support @ axis)]] if axis @ axis > 0 else support[:1]
-        hull = ends
-    edges = list(zip(hull, np.roll(hull, -1, axis=0)))
-    if len(hull) >= 3 and all((b[0] - a[0]) * (point[1] - a[1]) - (b[1] - a[1]) * (point[0] - a[0]) >= 0.0
-                              for a, b in edges):
-        return point.copy()
-    best, best_d = hull[0], np.inf
-    for a, b in edges:
-        ab = b - a
-        u = float(np.clip(((point - a) @ ab) / (ab @ ab), 0.0, 1.0)) if ab @ ab > 0 else 0.0
-        q = a + u * ab
-        if (d := float(np.linalg.norm(point - q))) < best_d:
-            best, best_d = q, d
-    return best
 
 
 def pressure_excess(model: HumanoidModel, qpos: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
     """Person 0 of ``model`` along ``qpos`` (T, 70) (floor z = 0) -> (T, 2) m from his centre of pressure to the
     nearest point of his support (0 inside, in flight or nearly so) and (T,) m the height of his COM."""
-    wrench, com, corners = motion_wrench(model, 0, smooth_qpos(np.asarray(qpos, np.float64), SMOOTHING_S * fps), fps)
-    weight = float(model.model.body_subtreemass[model.index[0].body[0]]) * -GRAVITY[2]
+    wrench, com, corners = smoothed_wrench(model, 0, qpos, fps)
+    weight = body_weight_n(model, 0)
     cop = centre_of_pressure(wrench, com)
     excess = np.zeros((len(qpos), 2))
     for t in range(len(qpos)):

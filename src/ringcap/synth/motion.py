@@ -417,7 +417,7 @@ def _balanced_poses(shapes: tuple[BoxerShape, ...], channels: list[_Channels], d
     # and out over balance.CLINCH_FADE_S so the pelvis does not jump
     after = int(round(balance.BREAK_S * layout.fps))
     held = np.convolve(layout.clinch.astype(float), np.ones(after + 1), mode="full")[:len(t)] > 0
-    free = _smooth((~held).astype(float), layout.fps, balance.CLINCH_FADE_S)[:, None] if held.any() else 1.0
+    free = _smooth((~held).astype(float), layout.fps, balance.CLINCH_FADE_S)[:, None]
     shifts = [np.zeros((len(t), 2)) for _ in shapes]
     for _ in range(balance.PASSES):
         for p, s in enumerate(solves):
@@ -430,9 +430,9 @@ def _balanced_poses(shapes: tuple[BoxerShape, ...], channels: list[_Channels], d
 
 def _humanoid_qpos(s: _Solve) -> np.ndarray:
     """A solve's pose as the physics humanoid's (T, 70) qpos (world = floor frame, z up)."""
-    rotvec = kin.rotvec_from_matrix(kin.global_to_local(s.glob))
+    rotvec, transl = _smpl_params(s)
     seq = SmplSequence(np.arange(len(rotvec)), np.arange(1), s.shape.betas[None], rotvec[None, :, 0],
-                       rotvec[None, :, 1:], (s.pelvis - s.shape.rest_joints[0])[None])
+                       rotvec[None, :, 1:], transl[None])
     return person_qpos(seq, 0, s.shape.humanoid)  # type: ignore[arg-type]
 
 
@@ -629,11 +629,14 @@ def _clinch_arms_clear(solves: list[_Solve], fps: float, iterations: int = 24) -
             return
 
 
+def _smpl_params(s: _Solve) -> tuple[np.ndarray, np.ndarray]:
+    """A solve's SMPL pose: (T, 24, 3) rad axis-angle per joint (root first) and the (T, 3) m translation."""
+    return kin.rotvec_from_matrix(kin.global_to_local(s.glob)), s.pelvis - s.shape.rest_joints[0]
+
+
 def _finish(s: _Solve, actions: list[Action], t: np.ndarray) -> BoxerMotion:
-    local = kin.global_to_local(s.glob)
-    rotvec = kin.rotvec_from_matrix(local)
-    transl = s.pelvis - s.shape.rest_joints[0]
-    joints, _ = kin.forward_kinematics(s.shape.rest_joints, local, transl)
+    rotvec, transl = _smpl_params(s)
+    joints, _ = s.fk()
     label = np.full(t.shape, "guard", dtype=object)
     for a in actions:
         label[(t >= a.start_s) & (t < a.end_s)] = a.kind
