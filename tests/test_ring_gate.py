@@ -6,7 +6,7 @@ import pytest
 from ringcap.cameras import Camera, Rig
 from ringcap.errors import ConfigError
 from ringcap.track import Tracker, TrackerSettings
-from ringcap.track.ring_gate import RingGateSettings, ring_gate
+from ringcap.track.ring_gate import RingGateSettings, RingReader, ring_gate, ring_reader
 from ringcap.triangulate.ring import RoleSettings
 
 HEIGHT_M = 1.7
@@ -68,34 +68,77 @@ def test_disabled_or_disagreeing_cameras():
         RingGateSettings(window=0)
 
 
-def _ids_of_outsider(gated: bool) -> list[int]:
-    """Two boxers walk in the ring of cam01 while a third person stands beyond the ropes; the sheet allows three
-    ids (the boxers and a referee who is not in view) -> the ids given to the outsider's box."""
+def _ids_of_outsider(gated: bool, outsider_feet=lambda i: np.array([1.0 - 5.5, -2.0 + 0.03 * i, FLOOR_Z_M]),
+                     below_canvas_m: float | None = 0.5) -> tuple[set[int], int]:
+    """Two boxers walk in the ring of cam01 while a third person stands beyond the ropes (by default 5.5 m from the
+    centre, on the canvas's level); the sheet allows three ids (the boxers and a referee who is not in view) -> the
+    ids given to the outsider's box, and how many tracks the tracker refused an id for standing outside."""
     rig = _rig()
-    gate = ring_gate(rig, "cam01", RoleSettings(ring_centre_m=(1.0, -2.0, FLOOR_Z_M)), RingGateSettings())
-    assert gate is not None
+    settings = RingGateSettings(below_canvas_m=below_canvas_m)
+    gate = ring_gate(rig, "cam01", RoleSettings(ring_centre_m=(1.0, -2.0, FLOOR_Z_M)), settings)
+    reader = ring_reader(gate, settings)
+    assert gate is not None and reader is not None
     cam = rig["cam01"]
     tracker = Tracker(TrackerSettings(), max_tracks=3, ring_limit_m=gate.limit_m if gated else None)
     colours = ((40, 40, 200), (200, 60, 30), (30, 200, 30))
     outsider_ids = []
-    for i in range(40):
-        feet = [np.array([1.0 + 0.02 * i, -2.8, FLOOR_Z_M]), np.array([1.0 - 0.02 * i, -0.8, FLOOR_Z_M]),
-                np.array([1.0 - 5.5, -2.0 + 0.03 * i, FLOOR_Z_M])]  # the third 5.5 m from the centre
-        boxes = np.stack([_box(cam, f) for f in feet])
+    for i in range(60):
+        feet = [np.array([1.0 + 0.02 * i, -2.8, FLOOR_Z_M]), np.array([1.0 - 0.02 * i, -0.8, FLOOR_Z_M])]
+        boxes = np.stack([_box(cam, f) for f in feet + ([outsider_feet(i)] if i >= 20 else [])])
         img = np.full((720, 1280, 3), 90, np.uint8)
         for b, colour in zip(boxes, colours):
             x0, y0, x1, y1 = b.astype(int)
             img[y0:y1, x0:x1] = (120, 150, 200)
             img[(y0 + y1) // 2:(y0 + y1) // 2 + (y1 - y0) // 3, x0:x1] = colour  # trunks
-        out = tracker.update(i, img, boxes, np.full(3, 0.9), gate.distances(boxes) if gated else None)
+        reader.observe(boxes)
+        out = tracker.update(i, img, boxes, np.full(len(boxes), 0.9), reader.distances(boxes) if gated else None)
         if i >= 5:
             assert out.ids[0] >= 0 and out.ids[1] >= 0 and out.ids[0] != out.ids[1]
+        if i >= 25:
             outsider_ids.append(int(out.ids[2]))
-    if gated:
-        assert tracker.outside_tracks == 1
-    return outsider_ids
+    return set(outsider_ids), tracker.outside_tracks
 
 
 def test_only_people_in_the_ring_take_the_ring_ids():
-    assert set(_ids_of_outsider(gated=False)) == {2}  # without the gate he takes the referee's id
-    assert set(_ids_of_outsider(gated=True)) == {-1}
+    assert _ids_of_outsider(gated=False) == ({2}, 0)  # without the gate he takes the referee's id
+    assert _ids_of_outsider(gated=True) == ({-1}, 1)
+
+
+def _on_the_hall_floor(i: int) -> np.ndarray:
+    """A spectator 3.6 m from the ring's centre (inside the gate's 4 m) on the hall's floor, 1 m below the canvas,
+    boxed whole, as a detector that draws him past the platform hiding his legs does."""
+    return np.array([1.0 - 3.6, -2.0 + 0.01 * i, FLOOR_Z_M - 1.0])
+
+
+def test_a_box_whose_feet_stand_below_the_canvas_reads_outside():
+    rig = _rig()
+    settings = RingGateSettings()
+    gate = ring_gate(rig, "cam01", RoleSettings(ring_centre_m=(1.0, -2.0, FLOOR_Z_M)), settings)
+    assert gate is not None
+    reader = RingReader(gate, settings.below_canvas_m, canvas_samples=30)
+    cam = rig["cam01"]
+    spectator = _box(cam, _on_the_hall_floor(0))
+    assert gate.distances(spectator[None])[0] == pytest.approx(3.6, abs=0.05)  # the distance alone: inside
+    assert reader.distances(spectator[None])[0] == pytest.approx(3.6, abs=0.05)  # no canvas known yet
+    assert reader.canvas_m is None
+    reader.observe(spectator[None])
+    for i in range(15):  # two boxers, 30 boxes
+        reader.observe(np.stack([_box(cam, np.array([1.0 + 0.05 * i, -2.8, FLOOR_Z_M])),
+                                   _box(cam, np.array([1.0, -0.8 - 0.05 * i, FLOOR_Z_M]))]))
+    assert reader.canvas_m == pytest.approx(0.0, abs=0.03)  # the canvas at the centre's height (its z): the
+    # spectator's box, one of 31 read inside, does not move the median
+    boxer_crouching = _box(cam, np.array([1.5, -2.5, FLOOR_Z_M]), height_m=1.45)
+    read = reader.distances(np.stack([spectator, boxer_crouching]))
+    assert read[0] == np.inf and np.isfinite(read[1]) and read[1] < gate.limit_m
+    assert reader.below_canvas == 1
+
+
+def test_a_spectator_boxed_past_the_platform_takes_no_ring_id():
+    assert _ids_of_outsider(gated=True, outsider_feet=_on_the_hall_floor, below_canvas_m=None) == ({2}, 0)
+    assert _ids_of_outsider(gated=True, outsider_feet=_on_the_hall_floor) == ({-1}, 1)
+
+
+def test_the_canvas_test_settings():
+    with pytest.raises(ConfigError, match="below_canvas_m"):
+        RingGateSettings(below_canvas_m=0.0)
+    assert ring_reader(None, RingGateSettings()) is None

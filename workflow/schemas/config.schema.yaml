@@ -632,9 +632,9 @@ properties:
         description: Only people standing in the ring take the tracker's ids (ringcap.track.ring_gate). Each box's
           person is placed by his box (the rays through its top and bottom, a standing person of person_height_m
           between them) and judged by his horizontal distance from the roles' ring centre; a track whose recent
-          detections read beyond the roles' ring radius + margin_m is never given an id, so people outside the
-          ropes cannot take a boxer's or the referee's. To track everyone, set enabled false and
-          tracker.max_tracks 0.
+          detections read beyond the roles' ring radius + margin_m, or whose feet read below_canvas_m under the
+          canvas, is never given an id, so people outside the ropes cannot take a boxer's or the referee's. To
+          track everyone, set enabled false and tracker.max_tracks 0.
         type: object
         default: {}
         additionalProperties: false
@@ -659,6 +659,18 @@ properties:
             type: integer
             minimum: 1
             default: 15
+          below_canvas_m:
+            description: A box whose feet read this far below the canvas stands off the ring's platform (a
+              spectator whose box the detector drew down over the platform), m; the canvas's height is learnt per
+              camera from the boxes reading inside the ring. null turns the test off.
+            type: [number, "null"]
+            exclusiveMinimum: 0
+            default: 0.5
+          canvas_samples:
+            description: Boxes read inside the ring before the canvas's height is trusted.
+            type: integer
+            minimum: 1
+            default: 30
       identity:
         description: Offline identity smoothing of each camera's tracks (Viterbi over id permutations with the
           whole video in view; ringcap.track.identity).

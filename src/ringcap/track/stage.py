@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import os
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -17,12 +18,15 @@ from ringcap.io.ground_truth import roles_of
 from ringcap.track.frames import video_frames
 from ringcap.track.gaps import fill_hidden_gaps
 from ringcap.track.identity import IdentitySettings, smooth_identities
-from ringcap.track.ring_gate import RingGate, RingGateSettings
+from ringcap.track.ring_gate import RingGate, RingGateSettings, ring_reader
 from ringcap.track.table import Tracks
 from ringcap.track.tracker import Tracker, TrackerSettings
 
 log = logging.getLogger(__name__)
 GT_MIN_MASK_PX = 150  # truth boxes of persons showing fewer pixels are not expected to be detected
+# The ring test looks this far ahead for the canvas's height before it judges the first frames without it (frames
+# kept decoded meanwhile: 30 at 1080p are ~190 MB)
+CANVAS_LOOKAHEAD_FRAMES = 30
 
 
 class BoxDetector(Protocol):
@@ -60,10 +64,31 @@ def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStag
     detector = detector if detector is not None else make_detector(settings.detector)
     tracker = Tracker(settings.tracker, max_tracks=n_persons, ring_limit_m=ring.limit_m if ring else None,
                       ring_window=settings.ring_gate.window)
+    reader = ring_reader(ring, settings.ring_gate)
     rows: dict[str, list] = {"frame": [], "track_id": [], "box": [], "score": [], "hist": []}
     bad: list[int] = []
     empty_spans: list[list[int]] = []
     read = 0
+
+    def track(index: int, image: np.ndarray, boxes: np.ndarray, scores: np.ndarray) -> None:
+        tracked = tracker.update(index, image, boxes, scores,
+                                 reader.distances(boxes) if reader is not None and len(boxes) else None)
+        for box, score, tid, hist in zip(boxes, scores, tracked.ids, tracked.hists):
+            if tid >= 0:
+                rows["frame"].append(index)
+                rows["track_id"].append(tid)
+                rows["box"].append(box)
+                rows["score"].append(score)
+                rows["hist"].append(hist)
+        for box, tid in zip(tracked.carried_boxes, tracked.carried_ids):  # hidden: no detection, score 0
+            rows["frame"].append(index)
+            rows["track_id"].append(tid)
+            rows["box"].append(box)
+            rows["score"].append(0.0)
+            rows["hist"].append(np.full(tracked.hists.shape[1], np.nan, np.float32))
+
+    # frames detected but not yet tracked: the ring test learns the canvas a little ahead of the tracker
+    pending: deque[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = deque()
     try:
         for index, image in video_frames(video, camera, n_frames, settings.max_bad_frames):
             read += 1
@@ -76,21 +101,16 @@ def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStag
                     empty_spans[-1][1] = index
                 else:
                     empty_spans.append([index, index])
-            tracked = tracker.update(index, image, boxes, scores,
-                                     ring.distances(boxes) if ring is not None and len(boxes) else None)
-            for box, score, tid, hist in zip(boxes, scores, tracked.ids, tracked.hists):
-                if tid >= 0:
-                    rows["frame"].append(index)
-                    rows["track_id"].append(tid)
-                    rows["box"].append(box)
-                    rows["score"].append(score)
-                    rows["hist"].append(hist)
-            for box, tid in zip(tracked.carried_boxes, tracked.carried_ids):  # hidden: no detection, score 0
-                rows["frame"].append(index)
-                rows["track_id"].append(tid)
-                rows["box"].append(box)
-                rows["score"].append(0.0)
-                rows["hist"].append(np.full(tracked.hists.shape[1], np.nan, np.float32))
+            if reader is None:
+                track(index, image, boxes, scores)
+                continue
+            if len(boxes):
+                reader.observe(boxes)
+            pending.append((index, image, boxes, scores))
+            while pending and (reader.canvas_m is not None or len(pending) > CANVAS_LOOKAHEAD_FRAMES):
+                track(*pending.popleft())
+        while pending:
+            track(*pending.popleft())
     except VideoError as exc:
         raise StageError(str(exc), bout=bout, camera=camera) from exc
     if read == 0:
@@ -119,9 +139,12 @@ def track_camera(video: str | os.PathLike[str], camera: str, settings: TrackStag
         log.info("camera %s: hidden boxes %d carried -> %d after gap filling", camera, carried,
                  int((score == 0).sum()))
     tracks = Tracks(camera, frame, frame + frame_offset, track_id, box.astype(np.float32), score.astype(np.float32))
-    if ring is not None:
+    if reader is not None:
+        canvas = reader.canvas_m
         log.info("camera %s: %d track(s) kept from the ids for standing outside the ring (> %.1f m from its "
-                 "centre)", camera, tracker.outside_tracks, ring.limit_m)
+                 "centre, or feet %s m below the canvas at %s m); %d box(es) read below the canvas", camera,
+                 tracker.outside_tracks, reader.limit_m, reader.below_canvas_m,
+                 "unknown" if canvas is None else f"{canvas:.2f}", reader.below_canvas)
     return tracks, {"n_frames": read, "bad_frames": bad, "empty_spans": empty_spans,
                     "n_tracks": int(len(np.unique(tracks.track_id))),
                     "outside_ring_tracks": tracker.outside_tracks if ring is not None else None}

@@ -285,7 +285,7 @@ class Tracker:
         if self.ring_limit_m is None:
             return False
         recent = np.asarray(distances[-self.ring_window:], np.float64)
-        recent = recent[np.isfinite(recent)]
+        recent = recent[~np.isnan(recent)]  # inf: read as outside (below the canvas), NaN: not read
         return bool(len(recent)) and float(np.median(recent)) > self.ring_limit_m
 
     def _id_free(self) -> bool:
