@@ -2,13 +2,15 @@
 referee and the people outside the ropes), so that what it prints is the tracker's doing, not the detector's.
 
     .venv/bin/python tests/benchmarks/bench_tracker_referee.py [BOUT_DIR ...] [--no-gate] [--detector MODEL]
+        [--below-canvas M]
 
 With no bout given, one is synthesised (seed 4900, 6 s, 30 fps, 4 cameras, 640 x 480, a referee and three people
 outside). A person is "detected" where his mask shows >= 600 px (a fifth of a boxer at the median), his box the
 truth's visible box with 1.5 px of noise. Prints per camera: boxer and referee IDF1, role confusion (the share of a
 boxer's frames given to another person's id, or the referee's to a boxer's), the ids the tracker gave and how many
 people it kept from the ids for standing outside the ring; with ``--no-gate`` the same without the ring gate.
-``--detector MODEL`` (a detector ``.onnx``, as ``tracking.detector.model``) runs that detector instead of the truth.
+``--detector MODEL`` (a detector ``.onnx``, as ``tracking.detector.model``) runs that detector instead of the truth;
+``--below-canvas M`` sets ``tracking.ring_gate.below_canvas_m`` (``none``: no canvas test).
 """
 
 from __future__ import annotations
@@ -53,14 +55,15 @@ class TruthDetector:
         return boxes, np.full(len(boxes), 0.9)
 
 
-def run(bout: Path, gated: bool, model: str | None = None) -> None:
+def run(bout: Path, gated: bool, model: str | None = None, below_canvas_m: float | None = 0.5) -> None:
     manifest_cameras = sorted(p.stem for p in (bout / "videos").glob("*.mp4"))
     rig = read_calibration(bout / "calibration.toml")
     truth_path = bout / "ground_truth" / "keypoints2d.parquet"
     truth = read_ground_truth(truth_path, KIND_KEYPOINTS2D, roles=IN_RING)
     n_in_ring = len(np.unique(truth.column("person").to_numpy()))
-    settings = TrackStageSettings(ring_gate=RingGateSettings(enabled=gated))
-    print(f"{bout.name}, ring gate {'on' if gated else 'off'}, {n_in_ring} ids, {model or 'the truth boxes'}")
+    settings = TrackStageSettings(ring_gate=RingGateSettings(enabled=gated, below_canvas_m=below_canvas_m))
+    print(f"{bout.name}, ring gate {'on' if gated else 'off'} (canvas test {below_canvas_m} m), {n_in_ring} ids, "
+          f"{model or 'the truth boxes'}")
     print("camera | boxer IDF1 | referee IDF1 | referee recall | role confusion | ids | kept out")
     for camera in manifest_cameras:
         gate = ring_gate(rig, camera, RoleSettings(), settings.ring_gate)
@@ -80,7 +83,9 @@ def main() -> None:
     ap.add_argument("bouts", nargs="*", type=Path)
     ap.add_argument("--no-gate", action="store_true", help="also run without the ring gate")
     ap.add_argument("--detector", help="a detector model instead of the truth's boxes")
+    ap.add_argument("--below-canvas", default="0.5", help="tracking.ring_gate.below_canvas_m, m ('none': off)")
     args = ap.parse_args()
+    below = None if args.below_canvas.lower() == "none" else float(args.below_canvas)
     with tempfile.TemporaryDirectory() as tmp:
         bouts = args.bouts
         if not bouts:
@@ -88,9 +93,9 @@ def main() -> None:
             synthesize_bout(SynthSettings("r4900", seed=4900, seconds=6.0, n_cameras=4, width=640, height=480,
                                           referee=True, n_outside=3), bouts[0])
         for bout in bouts:
-            run(bout, gated=True, model=args.detector)
+            run(bout, gated=True, model=args.detector, below_canvas_m=below)
             if args.no_gate:
-                run(bout, gated=False, model=args.detector)
+                run(bout, gated=False, model=args.detector, below_canvas_m=below)
 
 
 if __name__ == "__main__":
