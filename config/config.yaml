@@ -17,6 +17,8 @@ segments: {length_s: 20.0, overlap_s: 2.0}
 synthetic:
   demo01: {seed: 1, seconds: 8.0, fps: 30, n_cameras: 4, width: 640, height: 480}
   demo02: {seed: 2, seconds: 10.0, fps: 30, n_cameras: 4, width: 640, height: 480}
+  # a referee (who steps between the boxers at the clinch's break) and three people outside the ropes
+  demo03: {seed: 18, seconds: 8.0, fps: 30, n_cameras: 4, width: 640, height: 480, referee: true, n_outside: 3}
 
 # The ring's extent: after the roles are named, people of role 'other' standing farther than half width + margin
 # from the ring's centre (null: where the cameras' optical axes meet) are dropped from the 3D tables.

@@ -564,9 +564,10 @@ properties:
             type: number
             default: 2.0
           min_iou:
-            description: Motion gate, the minimum IoU of a detection with a track's predicted box, 0..1.
+            description: Motion gate, the minimum IoU of a detection with a track's predicted box, 0..1 (a track
+              that loses its person takes him back by appearance, ringcap.track.tracker).
             type: number
-            default: 0.05
+            default: 0.2
           max_appearance_distance:
             description: Appearance gate, the largest appearance distance of a match, 0..1.
             type: number

@@ -56,7 +56,9 @@ class TrackerSettings:
     max_tracks: int | None = None  # ids that may exist (None: the bout's persons in the ring; 0: unlimited)
     iou_weight: float = 1.0
     appearance_weight: float = 2.0
-    min_iou: float = 0.05  # motion gate: a detection must overlap the predicted box this much ...
+    # motion gate: a detection must overlap the predicted box this much ... (0.05 let a far spectator's small box
+    # behind a clinch take a boxer's id, at IoU 0.13 with his predicted box; a lost id comes back by appearance)
+    min_iou: float = 0.2
     max_appearance_distance: float = 0.6  # ... and look this much alike (Bhattacharyya, 0..1)
     reid_distance: float = 0.45  # lost track revived by appearance alone below this distance
     min_hits: int = 3  # consecutive detections before a new track is reported
