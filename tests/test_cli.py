@@ -14,7 +14,7 @@ from ringcap.io.calibration import write_calibration
 def test_validate_default_config(capsys, monkeypatch):
     monkeypatch.chdir(REPO)
     assert main(["validate"]) == 0
-    assert "valid; 2 bouts, 4 bout x camera set pairs" in capsys.readouterr().out
+    assert "valid; 3 bouts, 6 bout x camera set pairs" in capsys.readouterr().out
 
 
 def test_validate_reports_bad_sheet(tmp_path, capsys):

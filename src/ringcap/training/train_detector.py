@@ -2,17 +2,19 @@
 
 ``python -m ringcap.training.train_detector --bouts 'DIR/*' --out src/ringcap/models/assets/ringcap_detector.onnx``
 
-The shipped model: 24 bouts made by ``ringcap synth --out DIR/sN --bout-id sN --seed N --seconds 4 --fps 10
+The first model: 24 bouts made by ``ringcap synth --out DIR/sN --bout-id sN --seed N --seconds 4 --fps 10
 --cameras 4`` for N = 3000..3023 (none of them a demo bout), then
 ``--every 1 --epochs 8 --input-hw 480 640 --overlap-weight 3`` (frames where one boxer is partly hidden behind the
-other drawn 3x as often);
-its ``.train.json`` records the bouts' settings, the data and the training.
+other drawn 3x as often).
 
-The next version (see ``PROVENANCE.md``) is a fine-tune of that model (``--init`` the shipped ``.onnx``: its folded
-weights load into :class:`TinyDetector` with frozen BatchNorms) on bouts with a referee and people outside the ring
-beside boxer-only ones, with ``--randomise`` (:mod:`ringcap.training.randomise`: background replacement outside the
-person masks, person colours, colour jitter, blur, sensor noise, JPEG, portrait and landscape windows) and
-``--max-minutes`` (the one-cycle schedule runs on the elapsed share of the budget when that is larger).
+The shipped model (see ``PROVENANCE.md``) is a fine-tune of that one: ``--init`` its ``.onnx`` (the folded weights
+load into :class:`TinyDetector`) ``--freeze-bn --lr 1e-3 --epochs 3 --every 1 --overlap-weight 3 --input-hw 480 640``
+on those 24 bouts and 36 with a referee and people outside the ring (``--referee --n-outside 3 --seconds 4 --fps
+10`` for seeds 5000-5015, ``--referee --n-outside K --seconds 8 --fps 5`` with K = 2 + seed mod 4 for seeds
+5016-5035). ``--randomise`` (:mod:`ringcap.training.randomise`: background replacement outside the person masks,
+person colours, colour jitter, blur, sensor noise, JPEG, portrait and landscape windows) and ``--max-minutes`` (the
+one-cycle schedule runs on the elapsed share of the budget when that is larger) are there for real footage; the
+shipped model uses neither. Its ``.train.json`` records the bouts' settings, the data and the training.
 
 CenterNet-style targets at stride 8: a Gaussian objectness peak at each box centre (focal loss), and in the 3x3
 cells around it the YOLOX regression (centre offset from the cell in cells, log width and height in cells, L1).

@@ -10,11 +10,11 @@ schedule, after ``--max-minutes``); CPU, two threads. With ``--eval-bouts`` the 
 stage's own path (:func:`ringcap.pose2d.pose_camera` on the true boxes) and the PCK figures are written to the
 ``.train.json`` provenance file beside the model.
 
-The next version (see ``PROVENANCE.md``) fine-tunes the shipped model (``--init`` its ``.onnx``: folded weights,
-frozen BatchNorms) with ``--randomise``: crops from imperfect boxes (wider shift and zoom: the detector's boxes on
-real footage are not the mask boxes), per-crop colour shifts and the camera effects of
-:mod:`ringcap.training.randomise` (colour, blur, sensor noise, JPEG). The crops now include every rendered person
-(referee and people outside the ring too).
+The shipped model (see ``PROVENANCE.md``) fine-tunes the first one (``--init`` its ``.onnx``: folded weights, frozen
+BatchNorms; ``--steps 1500 --batch 16 --lr 1e-3``) on the detector's 60 bouts, whose crops include every rendered
+person (the referee and the people outside the ring too). ``--randomise`` adds crops from imperfect boxes (wider
+shift and zoom: the detector's boxes on real footage are not the mask boxes), per-crop colour shifts and the camera
+effects of :mod:`ringcap.training.randomise` (colour, blur, sensor noise, JPEG); the shipped model does not use it.
 """
 
 from __future__ import annotations
