@@ -380,3 +380,33 @@ def test_a_box_mostly_inside_another_does_not_teach_its_track_the_other_ones_col
         phase["hists"] = mixed[None]
         ids = tracker.update(i, image, box0[None], np.full(1, 0.9)).ids
         assert int(ids[0]) == id0, f"frame {i}: person 0's box went to id {ids[0]}"
+
+
+def _ids_of_small_box_behind(monkeypatch, min_iou: float) -> set[int]:
+    """Two boxers tracked; then boxer 1 goes undetected (merged into a clinch's box) while a far person's small box
+    shows inside his predicted box (IoU 0.13) and looks like him (the appearance gate passes), reading 17 m from the
+    ring's centre -> the ids that small box takes."""
+    import ringcap.track.tracker as tracker_module
+
+    red, blue = np.zeros(19, np.float32), np.zeros(19, np.float32)
+    red[0], blue[11] = 1.0, 1.0
+    phase: dict[str, np.ndarray] = {}
+    monkeypatch.setattr(tracker_module, "box_histograms", lambda frame, boxes: phase["hists"][:len(boxes)])
+    tracker = Tracker(TrackerSettings(min_iou=min_iou), max_tracks=3, ring_limit_m=4.0)
+    image = np.zeros((240, 320, 3), np.uint8)
+    box0, box1 = np.array([100.0, 60, 140, 200]), np.array([200.0, 60, 240, 200])
+    small = np.array([205.0, 70, 225, 107])  # 20 x 37 px inside box1's 40 x 140: IoU 0.13
+    for i in range(10):
+        phase["hists"] = np.stack([red, blue])
+        tracker.update(i, image, np.stack([box0, box1]), np.full(2, 0.9), np.array([1.0, 1.5]))
+    taken = set()
+    for i in range(10, 20):
+        phase["hists"] = np.stack([red, blue])
+        ids = tracker.update(i, image, np.stack([box0, small]), np.full(2, 0.9), np.array([1.0, 17.0])).ids
+        taken.add(int(ids[1]))
+    return taken
+
+
+def test_a_far_persons_small_box_inside_a_boxers_predicted_box_does_not_take_his_id(monkeypatch):
+    assert _ids_of_small_box_behind(monkeypatch, min_iou=0.05) == {1}  # the old gate: the boxer's id goes to him
+    assert _ids_of_small_box_behind(monkeypatch, min_iou=TrackerSettings().min_iou) == {-1}
