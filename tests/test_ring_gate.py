@@ -142,3 +142,54 @@ def test_the_canvas_test_settings():
     with pytest.raises(ConfigError, match="below_canvas_m"):
         RingGateSettings(below_canvas_m=0.0)
     assert ring_reader(None, RingGateSettings()) is None
+
+
+class _GivenBoxes:
+    """A detector returning given (M, 4) px boxes frame after frame."""
+
+    def __init__(self, boxes: list[np.ndarray]) -> None:
+        self.boxes, self.next_frame = boxes, 0
+
+    def detect(self, frame_bgr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        boxes = self.boxes[self.next_frame]
+        self.next_frame += 1
+        return boxes, np.full(len(boxes), 0.9)
+
+
+def _spectator_rows(tmp_path, lookahead_frames: int, monkeypatch) -> int:
+    """The track stage on 40 frames of cam01: two boxers and, from the first frame, the spectator on the hall floor
+    boxed whole (3.6 m from the centre), the sheet allowing three ids -> rows of the tracks table on his box."""
+    import cv2
+
+    import ringcap.track.stage as stage
+    from ringcap.track import TrackStageSettings, track_camera
+
+    monkeypatch.setattr(stage, "CANVAS_LOOKAHEAD_FRAMES", lookahead_frames)
+    rig = _rig()
+    cam = rig["cam01"]
+    settings = TrackStageSettings()
+    gate = ring_gate(rig, "cam01", RoleSettings(ring_centre_m=(1.0, -2.0, FLOOR_Z_M)), settings.ring_gate)
+    video = tmp_path / "cam01.mp4"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), 30, (1280, 720))
+    boxes = []
+    for i in range(40):
+        feet = [np.array([1.0 + 0.02 * i, -2.8, FLOOR_Z_M]), np.array([1.0 - 0.02 * i, -0.8, FLOOR_Z_M]),
+                _on_the_hall_floor(i)]
+        frame_boxes = np.stack([_box(cam, f) for f in feet])
+        img = np.full((720, 1280, 3), 90, np.uint8)
+        for b, colour in zip(frame_boxes, ((40, 40, 200), (200, 60, 30), (30, 200, 30))):
+            x0, y0, x1, y1 = b.astype(int)
+            img[y0:y1, x0:x1] = (120, 150, 200)
+            img[(y0 + y1) // 2:(y0 + y1) // 2 + (y1 - y0) // 3, x0:x1] = colour
+        writer.write(img)
+        boxes.append(frame_boxes)
+    writer.release()
+    tracks, _ = track_camera(video, "cam01", settings, n_persons=3, ring=gate, detector=_GivenBoxes(boxes))
+    spectator = np.stack([b[2] for b in boxes])[tracks.frame]
+    return int((np.abs(tracks.box - spectator).max(axis=1) < 2.0).sum())
+
+
+def test_the_track_stage_judges_the_first_ids_with_the_canvas_known(tmp_path, monkeypatch):
+    # without looking ahead the first frames are judged before the canvas is known: the spectator takes an id
+    assert _spectator_rows(tmp_path, 0, monkeypatch) > 20
+    assert _spectator_rows(tmp_path, 30, monkeypatch) == 0
