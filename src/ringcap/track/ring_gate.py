@@ -18,7 +18,7 @@ fourth detector fine-tune put one at 3.7 m, inside. His feet then read far below
 bottom reaches down to the hall's floor. So :class:`RingReader` also learns the canvas's height as each camera's
 boxes read it (the median feet height of the boxes reading inside the ring: the people in the ring are most of
 them) and reads a box whose feet stand more than ``below_canvas_m`` under it as outside. On that fine-tune's boxes
-(seed 4901): the people in the ring read 0.0-0.2 m from the canvas at the median (5th percentile 0.2-0.45 m
+(seed 4901): the people in the ring read 0.0-0.2 m from the canvas at the median (5th percentile 0.2-0.5 m
 below), the spectators 0.8-2.6 m below it, the one at 3.7 m 0.8 m. Real calibrations put the floor anywhere; the
 canvas is learnt per camera, in the gate's own readings, so no floor is assumed.
 
